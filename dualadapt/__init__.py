@@ -1,0 +1,60 @@
+"""dualadapt: unscented-transform dual adaptive neuro-control of MIMO systems.
+
+A python-control / filterpy extension implementing "Unscented
+Transform-based Dual Adaptive Control of Nonlinear MIMO Systems": two
+sigmoid MLPs estimate f and G of y_k = f(x_{k-1}) + G(x_{k-1}) u_{k-1} + e_k,
+a predictive UKF tracks their weights, and the Innovations Dual Control law
+of Theorem 1 computes u_k.
+"""
+
+from .affine import RegressorLayout, affine_output
+from .controller import DualIDCController, IDCCore, StepResult
+from .estimators import PredictiveUKF, UTWeights, sigma_points, ut_correct
+from .idc import MODES, idc_solve, q3_for_mode, ut_control_law, ut_law_terms
+from .networks import NetworkLayout
+from .plants import AffinePlant, affine_plant, paper_f, paper_G, paper_plant
+from .scenarios import PAPER, Scenario
+from .signals import filtered_square_wave, paper_reference
+from .simulate import (
+    Trial,
+    closed_loop,
+    draw_trial_inputs,
+    run_closed_loop,
+    simulate,
+    tracking_cost,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "MODES",
+    "PAPER",
+    "Scenario",
+    "Trial",
+    "closed_loop",
+    "draw_trial_inputs",
+    "run_closed_loop",
+    "simulate",
+    "tracking_cost",
+    "AffinePlant",
+    "DualIDCController",
+    "IDCCore",
+    "NetworkLayout",
+    "PredictiveUKF",
+    "RegressorLayout",
+    "StepResult",
+    "UTWeights",
+    "affine_output",
+    "affine_plant",
+    "filtered_square_wave",
+    "idc_solve",
+    "paper_G",
+    "paper_f",
+    "paper_plant",
+    "paper_reference",
+    "q3_for_mode",
+    "sigma_points",
+    "ut_control_law",
+    "ut_correct",
+    "ut_law_terms",
+]

@@ -1,0 +1,122 @@
+"""Parameter checks with one error template.
+
+Every check raises ``ValueError`` (or ``TypeError`` for a wrong kind of
+object) with the message "The '<name>' parameter of <owner> must be
+<expectation>. Got <value> instead.", so a user sees which argument was
+wrong, what was expected and what was given.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+__all__ = [
+    "check_diagonal",
+    "check_matrix",
+    "check_positive_int",
+    "check_positive_real",
+    "describe",
+    "parameter_error",
+]
+
+
+def describe(value) -> str:
+    """Short human-readable rendering of a parameter value."""
+    if isinstance(value, np.ndarray):
+        if value.ndim == 2 and value.shape[0] == value.shape[1]:
+            off = value - np.diag(np.diag(value))
+            if value.size and not np.any(off):
+                return f"diag({np.round(np.diag(value), 6).tolist()})"
+        if value.size > 8:
+            return f"an array of shape {value.shape}"
+        return f"array {np.round(value, 6).tolist()} of shape {value.shape}"
+    return repr(value)
+
+
+def parameter_error(
+    name: str, owner: str, expectation: str, value, kind=ValueError
+) -> Exception:
+    """Build the error for a bad parameter (the caller raises it)."""
+    return kind(
+        f"The '{name}' parameter of {owner} must {expectation}. "
+        f"Got {describe(value)} instead."
+    )
+
+
+def check_positive_int(value, name: str, owner: str, *, minimum: int = 1) -> int:
+    """Return ``value`` as ``int`` if it is an integer >= ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise parameter_error(
+            name, owner, f"be an integer >= {minimum}", value, kind=TypeError
+        )
+    if value < minimum:
+        raise parameter_error(name, owner, f"be an integer >= {minimum}", value)
+    return int(value)
+
+
+def check_positive_real(value, name: str, owner: str) -> float:
+    """Return ``value`` as ``float`` if it is a finite real number > 0."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise parameter_error(
+            name, owner, "be a real number > 0", value, kind=TypeError
+        )
+    if not np.isfinite(value) or value <= 0:
+        raise parameter_error(name, owner, "be a real number > 0", value)
+    return float(value)
+
+
+def check_matrix(value, shape: tuple[int, ...], name: str, owner: str) -> np.ndarray:
+    """Return ``value`` as a finite float64 array of exactly ``shape``.
+
+    Raises
+    ------
+    ValueError
+        "Incompatible dimensions of the 'R' parameter of ...; expected (2, 2)
+        but found (3, 3)" for a wrong shape, or a message for non-finite
+        entries.
+    """
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise parameter_error(
+            name, owner, f"be a real array of shape {shape}", value, kind=TypeError
+        ) from None
+    if arr.shape != tuple(shape):
+        raise ValueError(
+            f"Incompatible dimensions of the '{name}' parameter of {owner}; "
+            f"expected {tuple(shape)} but found {arr.shape}."
+        )
+    if not np.all(np.isfinite(arr)):
+        raise parameter_error(name, owner, "have finite entries", arr)
+    return arr
+
+
+def check_diagonal(
+    value, size: int, name: str, owner: str, *, sign: str = "positive"
+) -> np.ndarray:
+    """Return ``value`` as an ``(size, size)`` diagonal matrix.
+
+    Parameters
+    ----------
+    value : array_like, shape (size, size)
+        The matrix to check.
+    size : int
+        Expected number of rows and columns.
+    name, owner : str
+        Parameter and owner names used in the error message.
+    sign : {"positive", "nonpositive", "any"}
+        Required sign of the diagonal elements.
+    """
+    arr = check_matrix(value, (size, size), name, owner)
+    if np.any(arr - np.diag(np.diag(arr))):
+        raise parameter_error(name, owner, "be a diagonal matrix", arr)
+    diag = np.diag(arr)
+    if sign == "positive" and np.any(diag <= 0):
+        raise parameter_error(
+            name, owner, "be diagonal with real positive elements", arr
+        )
+    if sign == "nonpositive" and np.any(diag > 0):
+        raise parameter_error(name, owner, "be diagonal with elements <= 0", arr)
+    return arr

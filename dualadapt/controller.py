@@ -1,0 +1,393 @@
+"""The dual adaptive IDC controller as a python-control I/O system.
+
+:class:`IDCCore` is the pure, batched step (estimator correction, sigma
+points, law); :class:`DualIDCController` wraps it as a discrete-time
+``ct.NonlinearIOSystem`` and the native simulation in ``simulate`` calls the
+same :meth:`IDCCore.step`, so both paths run the same operations.
+
+Timing of step k (DESIGN.md): if k >= 1, correct (z_{k|k-1}, P_{k|k-1})
+with y_k, regressor x_{k-1} and applied input u_{k-1}; then form x_k, the
+sigma points of (z_{k+1|k}, P_{k+1|k}), and u_k by (11) with y_d,k+1.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import control as ct
+import numpy as np
+
+from ._validation import (
+    check_diagonal,
+    check_matrix,
+    check_positive_real,
+    parameter_error,
+)
+from .affine import affine_output
+from .estimators import Correction, UTWeights, sigma_points, ut_correct
+from .idc import q3_for_mode, ut_control_law, validate_weighting
+from .networks import NetworkLayout
+
+__all__ = ["DualIDCController", "IDCCore", "StepResult"]
+
+ESTIMATORS = ("ukf",)
+
+#: Paper preset (DESIGN.md): Q1 = I, Q2 = 0.01 I, R = 0.0015 I,
+#: Q_rho = 1e-8 I, P0 = I, z_0 ~ U(-0.2, 0.2).
+PRESET = {"Q1": 1.0, "Q2": 0.01, "R": 0.0015, "Q_rho": 1e-8, "P0": 1.0}
+INITIAL_WEIGHT_BOUND = 0.2
+
+
+class StepResult(NamedTuple):
+    """Outcome of one controller step (all arrays batched).
+
+    Attributes
+    ----------
+    u : ndarray, shape (..., s)
+        Applied (bounded) control u_k.
+    z : ndarray, shape (..., N)
+        z_{k+1|k}.
+    P : ndarray, shape (..., N, N)
+        P_{k+1|k}.
+    x : ndarray, shape (..., s (n + p))
+        Regressor x_k.
+    evaluation : tuple
+        Networks at the sigma points of (z_{k+1|k}, P_{k+1|k}) and x_k: what
+        the next step's correction needs.
+    correction : Correction or None
+        Diagnostics of this step's correction (None at k = 0).
+    """
+
+    u: np.ndarray
+    z: np.ndarray
+    P: np.ndarray
+    x: np.ndarray
+    evaluation: tuple
+    correction: Correction | None
+
+
+@dataclass(frozen=True, eq=False)
+class IDCCore:
+    """One step of the IDC controller: estimator + law, batched.
+
+    Parameters
+    ----------
+    layout : NetworkLayout
+    estimator : {"ukf"}
+    q1, q2, q3 : ndarray, shape (s,)
+        Diagonals of Q1, Q2, Q3.
+    R : ndarray, shape (s, s)
+    Q_rho : ndarray, shape (N, N)
+    weights : UTWeights
+    u_max : float or None
+        Actuator bound |u_i| <= u_max applied after the law.
+    """
+
+    layout: NetworkLayout
+    estimator: str
+    q1: np.ndarray
+    q2: np.ndarray
+    q3: np.ndarray
+    R: np.ndarray
+    Q_rho: np.ndarray
+    weights: UTWeights
+    u_max: float | None = None
+
+    def evaluate(self, z, P, x) -> tuple:
+        """Networks at the sigma points of (z, P) for regressor x.
+
+        Parameters
+        ----------
+        z : ndarray, shape (..., N)
+        P : ndarray, shape (..., N, N)
+        x : ndarray, shape (..., s (n + p))
+
+        Returns
+        -------
+        (L, F, G) : tuple of ndarray
+            Cholesky factor (..., N, N), f~ (..., 2N + 1, s) and
+            G~ (..., 2N + 1, s, s) at every sigma point.
+        """
+        Z, L = sigma_points(z, P, self.weights)
+        F, G = self.layout.evaluate(Z, x[..., None, :])  # Sec. III-A propagation
+        return L, F, G
+
+    def correct(self, z, P, evaluation, u_prev, y):
+        """Predictive correction with y_k (Sec. III-A).
+
+        Returns ``(z_{k+1|k}, P_{k+1|k}, Correction)``.
+        """
+        L, F, G = evaluation
+        Y = affine_output(F, G, u_prev[..., None, :])  # Y_i = F_i + G_i u_{k-1}
+        return ut_correct(z, P, L, Y, y, self.R, self.Q_rho, self.weights)
+
+    def law(self, evaluation, y_d) -> np.ndarray:
+        """u_k of (11), bounded by ``u_max``."""
+        _, F, G = evaluation
+        u = ut_control_law(F, G, y_d, self.q1, self.q2, self.q3, self.weights)
+        if self.u_max is not None:
+            u = np.clip(u, -self.u_max, self.u_max)
+        return u
+
+    def step(self, z, P, x_prev, u_prev, y, y_d, *, correct=True, evaluation=None):
+        """Advance the controller by one sample.
+
+        Parameters
+        ----------
+        z, P : ndarray, shapes (..., N), (..., N, N)
+            z_{k|k-1}, P_{k|k-1}.
+        x_prev : ndarray, shape (..., s (n + p))
+            Regressor x_{k-1}.
+        u_prev : ndarray, shape (..., s)
+            Applied input u_{k-1}.
+        y : ndarray, shape (..., s)
+            Measurement y_k.
+        y_d : ndarray, shape (..., s)
+            Reference y_d,k+1.
+        correct : bool
+            False at k = 0, when there is no earlier input to learn from.
+        evaluation : tuple, optional
+            ``evaluate(z, P, x_prev)`` if already known (the previous step's
+            ``StepResult.evaluation``); recomputed when None.
+
+        Returns
+        -------
+        StepResult
+        """
+        info = None
+        if correct:
+            if evaluation is None:
+                evaluation = self.evaluate(z, P, x_prev)
+            z, P, info = self.correct(z, P, evaluation, u_prev, y)
+        x = self.layout.regressor.shift(x_prev, y, u_prev)  # x_k
+        evaluation = self.evaluate(z, P, x)
+        return StepResult(self.law(evaluation, y_d), z, P, x, evaluation, info)
+
+
+class DualIDCController(ct.NonlinearIOSystem):
+    """UKF dual adaptive neuro-controller (Theorem 1) as a discrete I/O system.
+
+    Parameters
+    ----------
+    s : int
+        Number of plant inputs and outputs.
+    n, p : int
+        Past outputs and inputs in the regressor, 0 <= p <= n.
+    hidden_f, hidden_g : int
+        Hidden units L_f of f~ (2) and L_G of G~ (3).
+    estimator : {"ukf"}
+        Weight estimator of Section III-A.
+    mode : {"hce", "cautious", "dual"}
+        Sets Q3 = -Q1, 0 or -0.7 Q1 unless ``Q3`` is given.
+    Q1, Q2, Q3 : array_like, shape (s, s), optional
+        Diagonal weighting matrices of (6); defaults Q1 = I, Q2 = 0.01 I.
+    R : array_like, shape (s, s), optional
+        Output-noise covariance R_eps (default 0.0015 I).
+    Q_rho : array_like, shape (N, N), optional
+        Weight process-noise covariance (default 1e-8 I).
+    P0 : array_like, shape (N, N), optional
+        Initial weight covariance (default I).
+    alpha, beta : float
+        UT parameters.
+    kappa : float, optional
+        UT secondary scaling (default 3 - N).
+    u_max : float, optional
+        Actuator bound: the law's output is clipped to |u_i| <= u_max and
+        the estimator learns from the clipped input. Default: no bound.
+    dt : float
+        Sampling period (s).
+    name : str, optional
+        System name for ``ct.interconnect``.
+
+    Notes
+    -----
+    Inputs are ``y[i]`` (the plant output y_k) and ``r[i]`` (the reference
+    one step ahead, y_d,k+1); outputs ``u[i]``. The state is
+    ``[z_hat (N), P (N*N, row-major), x (s (n + p)), u_prev (s), k]``: the
+    weight estimate z_{k|k-1}, its covariance, the regressor x_{k-1}, the
+    applied input u_{k-1} and the number of steps taken.
+
+    python-control evaluates output functions several times per step (its
+    fixed-point search over the interconnection); results are memoised per
+    (state, input), so each step's estimator update runs once.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np, dualadapt as da
+    >>> plant = da.paper_plant()
+    >>> ctrl = da.DualIDCController(2, 1, 0, mode="dual", dt=0.02)
+    >>> loop = ct.interconnect(
+    ...     [plant, ctrl], inplist=["ctrl.r[0]", "ctrl.r[1]", "plant.e[0]",
+    ...     "plant.e[1]"], outlist=["plant.y[0]", "plant.y[1]"])
+    >>> T = np.arange(3) * 0.02
+    >>> x0 = np.concatenate([np.zeros(2), ctrl.initial_state(rng=0)])
+    >>> resp = ct.input_output_response(loop, T, np.zeros((4, 3)), x0)
+    >>> resp.outputs.shape
+    (2, 3)
+    """
+
+    def __init__(
+        self,
+        s: int,
+        n: int,
+        p: int,
+        *,
+        hidden_f: int = 6,
+        hidden_g: int = 5,
+        estimator: str = "ukf",
+        mode: str = "dual",
+        Q1=None,
+        Q2=None,
+        Q3=None,
+        R=None,
+        Q_rho=None,
+        P0=None,
+        alpha: float = 1e-3,
+        beta: float = 2.0,
+        kappa: float | None = None,
+        u_max: float | None = None,
+        dt: float = 0.02,
+        name: str | None = "ctrl",
+    ):
+        owner = "DualIDCController"
+        self.layout = NetworkLayout(s, n, p, hidden_f, hidden_g)
+        N = self.layout.n_weights
+        if not isinstance(estimator, str) or estimator not in ESTIMATORS:
+            raise parameter_error(
+                "estimator", owner, f"be one of {list(ESTIMATORS)}", estimator
+            )
+        Q1 = PRESET["Q1"] * np.eye(s) if Q1 is None else Q1
+        Q1 = check_diagonal(Q1, s, "Q1", owner)
+        Q3m = q3_for_mode(mode, Q1, owner)
+        self.mode = mode
+        Q2 = PRESET["Q2"] * np.eye(s) if Q2 is None else Q2
+        Q3 = Q3m if Q3 is None else Q3
+        q1, q2, q3 = validate_weighting(Q1, Q2, Q3, s, owner)
+        R = check_matrix(PRESET["R"] * np.eye(s) if R is None else R, (s, s), "R", owner)
+        Q_rho = PRESET["Q_rho"] * np.eye(N) if Q_rho is None else Q_rho
+        Q_rho = check_matrix(Q_rho, (N, N), "Q_rho", owner)
+        self.P0 = check_matrix(
+            PRESET["P0"] * np.eye(N) if P0 is None else P0, (N, N), "P0", owner
+        )
+        if u_max is not None:
+            u_max = check_positive_real(u_max, "u_max", owner)
+        weights = UTWeights.create(N, alpha, beta, kappa, owner)
+        self.core = IDCCore(self.layout, estimator, q1, q2, q3, R, Q_rho, weights, u_max)
+        self.n_updates = 0  # committed steps (state updates)
+        self.n_evaluations = 0  # distinct (state, input) steps computed
+        self._steps: OrderedDict = OrderedDict()
+        self._evaluations: OrderedDict = OrderedDict()
+
+        dx = self.layout.regressor.dim
+        states = (
+            [f"z_hat[{i}]" for i in range(N)]
+            + [f"P[{i},{j}]" for i in range(N) for j in range(N)]
+            + [f"x[{i}]" for i in range(dx)]
+            + [f"u_prev[{i}]" for i in range(s)]
+            + ["k"]
+        )
+        super().__init__(
+            self._update,
+            self._output,
+            inputs=[f"y[{i}]" for i in range(s)] + [f"r[{i}]" for i in range(s)],
+            outputs=[f"u[{i}]" for i in range(s)],
+            states=states,
+            dt=check_positive_real(dt, "dt", owner),
+            name=name,
+        )
+
+    @staticmethod
+    def n_weights_for(s, n, p, hidden_f=6, hidden_g=5) -> int:
+        """N of Definition 3 for these sizes (65 for the paper preset)."""
+        return NetworkLayout(s, n, p, hidden_f, hidden_g).n_weights
+
+    # -- state vector -----------------------------------------------------
+    def pack(self, z, P, x, u_prev, k) -> np.ndarray:
+        """Flatten (z_hat, P, x_{k-1}, u_{k-1}, k) into the state vector."""
+        return np.concatenate([z, P.reshape(-1), x, u_prev, [float(k)]])
+
+    def unpack(self, state):
+        """Split the state vector into (z_hat, P, x_{k-1}, u_{k-1}, k)."""
+        N, s, dx = self.layout.n_weights, self.layout.s, self.layout.regressor.dim
+        state = np.asarray(state, dtype=float)
+        i = np.cumsum([N, N * N, dx, s])
+        P = state[i[0] : i[1]].reshape(N, N)
+        return state[: i[0]], P, state[i[1] : i[2]], state[i[2] : i[3]], state[i[3]]
+
+    def initial_weights(self, rng=None) -> np.ndarray:
+        """Draw z_0 with i.i.d. U(-0.2, 0.2) elements (paper preset).
+
+        Parameters
+        ----------
+        rng : int, numpy.random.Generator or None
+
+        Returns
+        -------
+        ndarray, shape (N,)
+        """
+        rng = np.random.default_rng(rng)
+        b = INITIAL_WEIGHT_BOUND
+        return rng.uniform(-b, b, self.layout.n_weights)
+
+    def initial_state(self, rng=None, z0=None) -> np.ndarray:
+        """State vector at k = 0: z_0 (drawn from ``rng`` unless given), P_0.
+
+        Parameters
+        ----------
+        rng : int, numpy.random.Generator or None
+        z0 : array_like, shape (N,), optional
+
+        Returns
+        -------
+        ndarray, shape (nstates,)
+        """
+        N, s = self.layout.n_weights, self.layout.s
+        if z0 is None:
+            z0 = self.initial_weights(rng)
+        z0 = check_matrix(z0, (N,), "z0", "DualIDCController.initial_state")
+        dx = self.layout.regressor.dim
+        return self.pack(z0, self.P0, np.zeros(dx), np.zeros(s), 0)
+
+    # -- I/O system callbacks ---------------------------------------------
+    def _advance(self, state, inputs) -> StepResult:
+        state = np.ascontiguousarray(state, dtype=float)
+        inputs = np.ascontiguousarray(inputs, dtype=float)
+        key = state.tobytes() + inputs.tobytes()
+        result = self._steps.get(key)
+        if result is not None:
+            return result
+        s = self.layout.s
+        z, P, x_prev, u_prev, k = self.unpack(state)
+        result = self.core.step(
+            z,
+            P,
+            x_prev,
+            u_prev,
+            inputs[:s],
+            inputs[s : 2 * s],
+            correct=k >= 1,
+            evaluation=self._evaluations.get(state.tobytes()),
+        )
+        self.n_evaluations += 1
+        _remember(self._steps, key, result)
+        return result
+
+    def _output(self, t, state, inputs, params):
+        return self._advance(state, inputs).u
+
+    def _update(self, t, state, inputs, params):
+        result = self._advance(state, inputs)
+        k = self.unpack(state)[4]
+        new_state = self.pack(result.z, result.P, result.x, result.u, k + 1)
+        _remember(self._evaluations, new_state.tobytes(), result.evaluation)
+        self.n_updates += 1
+        return new_state
+
+
+def _remember(cache: OrderedDict, key, value, size: int = 8) -> None:
+    cache[key] = value
+    cache.move_to_end(key)
+    while len(cache) > size:
+        cache.popitem(last=False)

@@ -1,0 +1,173 @@
+"""The Innovations Dual Control law of Theorem 1, (11)-(13).
+
+Minimising the IDC cost (6), rewritten as (14),
+
+    J = (y_hat - y_d)' Q1 (y_hat - y_d) + tr(Q4 P_yy(u)) + u' Q2 u,
+
+with y_hat = f_hat + G_hat u (7) and P_yy(u) from (9) gives
+
+    u = (G' Q1 G + Q2 + N_GG)^{-1} (G' Q1 (y_d - f) - kappa_Gf)     (11)
+
+where kappa_Gf (12) and N_GG (13) are UT sums over the sigma points and
+Q4 = Q1 + Q3. The weighting matrices are diagonal, so they are carried as
+their diagonals (shape (s,)). All functions take leading batch dimensions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._validation import check_diagonal, parameter_error
+from .estimators import UTWeights, ut_mean
+
+__all__ = [
+    "MODES",
+    "idc_solve",
+    "q3_for_mode",
+    "ut_control_law",
+    "ut_law_terms",
+    "validate_weighting",
+]
+
+#: Q3 = -fraction * Q1 for each named mode (Section III-B, Section IV).
+MODES = {"hce": 1.0, "cautious": 0.0, "dual": 0.7}
+
+
+def q3_for_mode(mode: str, Q1: np.ndarray, owner: str = "q3_for_mode") -> np.ndarray:
+    """Q3 of a named mode: HCE -Q1, cautious 0, dual -0.7 Q1.
+
+    Parameters
+    ----------
+    mode : {"hce", "cautious", "dual"}
+    Q1 : ndarray, shape (s, s)
+
+    Returns
+    -------
+    ndarray, shape (s, s)
+    """
+    if not isinstance(mode, str) or mode not in MODES:
+        raise parameter_error("mode", owner, f"be one of {sorted(MODES)}", mode)
+    return -MODES[mode] * np.asarray(Q1, float)
+
+
+def validate_weighting(Q1, Q2, Q3, s: int, owner: str):
+    """Check Q1, Q2, Q3 as Section III requires and return their diagonals.
+
+    Q1, Q2 diagonal with real positive elements; Q3 diagonal with
+    -Q1 <= Q3 <= 0 element-wise.
+
+    Returns
+    -------
+    q1, q2, q3 : ndarray, shape (s,)
+    """
+    Q1 = check_diagonal(Q1, s, "Q1", owner)
+    Q2 = check_diagonal(Q2, s, "Q2", owner)
+    Q3 = check_diagonal(Q3, s, "Q3", owner, sign="any")
+    q1, q3 = np.diag(Q1), np.diag(Q3)
+    if np.any(q3 > 0) or np.any(q3 < -q1):
+        raise parameter_error(
+            "Q3", owner, "satisfy -Q1 <= Q3 <= 0 element-wise", Q3
+        )
+    return q1, np.diag(Q2), q3
+
+
+def idc_solve(f_hat, G_hat, y_d, q1, q2, N_gg=None, kappa_gf=None) -> np.ndarray:
+    """Solve (11) for u given its terms.
+
+    Parameters
+    ----------
+    f_hat : ndarray, shape (..., s)
+    G_hat : ndarray, shape (..., s, s)
+    y_d : ndarray, shape (..., s)
+        The reference y_d,k+1.
+    q1, q2 : ndarray, shape (s,)
+        Diagonals of Q1 and Q2.
+    N_gg : ndarray, shape (..., s, s), optional
+        (13); None for the HCE law (Q4 = 0).
+    kappa_gf : ndarray, shape (..., s), optional
+        (12); None for the HCE law.
+
+    Returns
+    -------
+    u : ndarray, shape (..., s)
+    """
+    GtQ1 = np.swapaxes(G_hat, -1, -2) * q1  # G' Q1
+    lhs = GtQ1 @ G_hat + np.diag(q2)  # G' Q1 G + Q2
+    rhs = (GtQ1 @ (y_d - f_hat)[..., :, None])[..., 0]  # G' Q1 (y_d - f)
+    if N_gg is not None:
+        lhs = lhs + N_gg
+        rhs = rhs - kappa_gf
+    return np.linalg.solve(lhs, rhs[..., :, None])[..., 0]  # (11)
+
+
+def _sigma_means(F, G, weights: UTWeights):
+    """f_hat, G_hat of (8) with the central deviations of (10)."""
+    s = F.shape[-1]
+    f_hat, dF, mF = ut_mean(F, weights)  # f_hat = sum_i W_m(i) F_i   (8)
+    G_hat, dG, mG = ut_mean(G.reshape(*G.shape[:-2], s * s), weights)  # (8)
+    return f_hat, dF, mF, G_hat.reshape(*G_hat.shape[:-1], s, s), dG, mG
+
+
+def ut_law_terms(F, G, q4, weights: UTWeights):
+    """f_hat, G_hat of (8) and kappa_Gf (12), N_GG (13) from sigma points.
+
+    Parameters
+    ----------
+    F : ndarray, shape (..., 2N + 1, s)
+        f~ at each sigma point.
+    G : ndarray, shape (..., 2N + 1, s, s)
+        G~ at each sigma point.
+    q4 : ndarray, shape (s,)
+        Diagonal of Q4 = Q1 + Q3.
+    weights : UTWeights
+
+    Returns
+    -------
+    f_hat : ndarray, shape (..., s)
+    G_hat : ndarray, shape (..., s, s)
+    N_gg : ndarray, shape (..., s, s)
+    kappa_gf : ndarray, shape (..., s)
+    """
+    s, n_dev = F.shape[-1], F.shape[-2] - 1
+    f_hat, dF, mF, G_hat, dG, mG = _sigma_means(F, G, weights)
+    # Stack (sigma point i, row l) so the sums over i and l in (12), (13)
+    # are one matmul each; columns are the input index j.
+    dG_rows = dG.reshape(*dG.shape[:-2], n_dev * s, s)
+    dGqT = np.swapaxes(dG_rows * np.tile(q4, n_dev)[:, None], -1, -2)  # D_G' Q4
+    dF_rows = dF.reshape(*dF.shape[:-2], n_dev * s)
+    mG = mG.reshape(*mG.shape[:-1], s, s)
+    mGqT = np.swapaxes(mG, -1, -2) * q4  # m_G' Q4
+    c, w = weights.central_excess, weights.w
+    # kappa_Gf = sum_i W_c(i) D_G(i)' Q4 D_F(i)                            (12)
+    kappa_gf = w * (dGqT @ dF_rows[..., :, None])[..., 0] + c * (
+        mGqT @ mF[..., :, None]
+    )[..., 0]
+    # N_GG = sum_i W_c(i) D_G(i)' Q4 D_G(i)                                (13)
+    N_gg = w * (dGqT @ dG_rows) + c * (mGqT @ mG)
+    return f_hat, G_hat, N_gg, kappa_gf
+
+
+def ut_control_law(F, G, y_d, q1, q2, q3, weights: UTWeights) -> np.ndarray:
+    """The IDC law of Theorem 1 from sigma-point network outputs.
+
+    Parameters
+    ----------
+    F : ndarray, shape (..., 2N + 1, s)
+    G : ndarray, shape (..., 2N + 1, s, s)
+    y_d : ndarray, shape (..., s)
+        y_d,k+1.
+    q1, q2, q3 : ndarray, shape (s,)
+        Diagonals of Q1, Q2, Q3.
+    weights : UTWeights
+
+    Returns
+    -------
+    u : ndarray, shape (..., s)
+        u_k of (11).
+    """
+    q4 = q1 + q3  # Q4 = Q1 + Q3
+    if not np.any(q4):  # HCE: kappa_Gf and N_GG vanish
+        f_hat, _, _, G_hat, _, _ = _sigma_means(F, G, weights)
+        return idc_solve(f_hat, G_hat, y_d, q1, q2)
+    f_hat, G_hat, N_gg, kappa_gf = ut_law_terms(F, G, q4, weights)
+    return idc_solve(f_hat, G_hat, y_d, q1, q2, N_gg, kappa_gf)

@@ -1,0 +1,163 @@
+"""The two one-hidden-layer sigmoid MLPs f~ (2) and G~ (3).
+
+All weights and hidden-neuron parameters live in one vector z = [q; r]
+ordered exactly as Definition 3::
+
+    q = [w_1' ... w_s'  s_1' ... s_Lf']'             (f~ network)
+    r = [v_11' ... v_1s' ... v_s1' ... v_ss'  t_1' ... t_LG']'   (G~ network)
+
+so N = L_f (s + L_a) + L_G (s^2 + L_a), L_a = s (n + p) + 1. Every function
+takes a *batch* of weight vectors with leading dimensions (the 2N + 1 sigma
+points, and many Monte Carlo trials), so the single-trial filter and the
+batched simulation share one implementation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import expit
+
+from ._validation import check_positive_int
+from .affine import RegressorLayout
+
+__all__ = ["NetworkLayout"]
+
+
+@dataclass(frozen=True)
+class NetworkLayout:
+    """Sizes and weight-vector layout (Definition 3) of the two MLPs.
+
+    Parameters
+    ----------
+    s, n, p : int
+        System sizes of (1): s outputs, n past outputs and p past inputs in
+        the regressor x.
+    hidden_f : int
+        L_f, hidden sigmoid units of the f~ network (2).
+    hidden_g : int
+        L_G, hidden sigmoid units of the G~ network (3).
+
+    Examples
+    --------
+    >>> import dualadapt as da
+    >>> da.NetworkLayout(s=2, n=1, p=0, hidden_f=6, hidden_g=5).n_weights
+    65
+    """
+
+    s: int
+    n: int
+    p: int
+    hidden_f: int = 6
+    hidden_g: int = 5
+
+    def __post_init__(self):
+        check_positive_int(self.hidden_f, "hidden_f", "NetworkLayout")
+        check_positive_int(self.hidden_g, "hidden_g", "NetworkLayout")
+        RegressorLayout(self.s, self.n, self.p)  # validates s, n, p
+
+    @property
+    def regressor(self) -> RegressorLayout:
+        """Layout of the regressor x."""
+        return RegressorLayout(self.s, self.n, self.p)
+
+    @property
+    def n_inputs(self) -> int:
+        """L_a, the length of the bias-augmented regressor x~ = [x; 1]."""
+        return self.s * (self.n + self.p) + 1
+
+    @property
+    def n_q(self) -> int:
+        """Length L_f (s + L_a) of q, the f~ part of z."""
+        return self.hidden_f * (self.s + self.n_inputs)
+
+    @property
+    def n_r(self) -> int:
+        """Length L_G (s^2 + L_a) of r, the G~ part of z."""
+        return self.hidden_g * (self.s**2 + self.n_inputs)
+
+    @property
+    def n_weights(self) -> int:
+        """N, the length of z (Definition 3)."""
+        return self.n_q + self.n_r
+
+    def split(self, z: np.ndarray):
+        """Views of z as the network matrices of Definitions 1-3.
+
+        Parameters
+        ----------
+        z : ndarray, shape (..., N)
+
+        Returns
+        -------
+        w : ndarray, shape (..., s, L_f)
+            Row i is w_i, output weights of f~_i.
+        a : ndarray, shape (..., L_f, L_a)
+            Row j is s_j, hidden parameters of phi_f(j).
+        v : ndarray, shape (..., s, s, L_G)
+            Entry [i, j] is v_{i,j}, output weights of G~_{ij}.
+        b : ndarray, shape (..., L_G, L_a)
+            Row j is t_j, hidden parameters of phi_G(j).
+        """
+        s, lf, lg, la = self.s, self.hidden_f, self.hidden_g, self.n_inputs
+        batch = z.shape[:-1]
+        i0 = s * lf
+        i1 = i0 + lf * la
+        i2 = i1 + s * s * lg
+        w = z[..., :i0].reshape(*batch, s, lf)
+        a = z[..., i0:i1].reshape(*batch, lf, la)
+        v = z[..., i1:i2].reshape(*batch, s, s, lg)
+        b = z[..., i2:].reshape(*batch, lg, la)
+        return w, a, v, b
+
+    def augment(self, x: np.ndarray) -> np.ndarray:
+        """x~ = [x; 1] of Definition 2, shape (..., L_a)."""
+        x = np.asarray(x, dtype=float)
+        return np.concatenate([x, np.ones((*x.shape[:-1], 1))], axis=-1)
+
+    def hidden(self, z: np.ndarray, x: np.ndarray):
+        """Hidden-layer activations phi_f and phi_G (Definition 2).
+
+        Parameters
+        ----------
+        z : ndarray, shape (..., N)
+        x : ndarray, shape (..., s (n + p))
+            Regressor, broadcast against the batch dimensions of ``z``.
+
+        Returns
+        -------
+        phi_f : ndarray, shape (..., L_f)
+        phi_g : ndarray, shape (..., L_G)
+        """
+        _, a, _, b = self.split(z)
+        xt = self.augment(x)[..., :, None]
+        phi_f = expit((a @ xt)[..., 0])  # phi_f(i) = 1 / (1 + exp(-s_i' x~))
+        phi_g = expit((b @ xt)[..., 0])  # phi_G(i) = 1 / (1 + exp(-t_i' x~))
+        return phi_f, phi_g
+
+    def evaluate(self, z: np.ndarray, x: np.ndarray):
+        """Network outputs f~ (2) and G~ (3).
+
+        Parameters
+        ----------
+        z : ndarray, shape (..., N)
+            Weight vectors, e.g. the (2N + 1, N) sigma points of one trial.
+        x : ndarray, shape (..., s (n + p))
+            Regressor x_{k-1}, broadcast against the batch dimensions of
+            ``z`` (pass ``x[..., None, :]`` for a batch of sigma points).
+
+        Returns
+        -------
+        f : ndarray, shape (..., s)
+            f~ of (2): f~_i = phi_f' w_i.
+        G : ndarray, shape (..., s, s)
+            G~ of (3): G~_ij = phi_G' v_{i,j}.
+        """
+        w, _, v, _ = self.split(z)
+        phi_f, phi_g = self.hidden(z, x)
+        s, lg = self.s, self.hidden_g
+        f = (w @ phi_f[..., :, None])[..., 0]  # (2)
+        v_flat = v.reshape(*v.shape[:-3], s * s, lg)
+        G = (v_flat @ phi_g[..., :, None])[..., 0]  # (3)
+        return f, G.reshape(*G.shape[:-1], s, s)

@@ -1,0 +1,124 @@
+"""Closed-loop experiments as frozen, serialisable dataclasses.
+
+:data:`PAPER` is the pinned paper preset of DESIGN.md (Section IV with the
+values the paper leaves unsaid).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from ._validation import check_positive_int, parameter_error
+from .controller import DualIDCController
+from .idc import MODES
+from .plants import paper_plant
+from .signals import paper_reference
+
+__all__ = ["PAPER", "Scenario"]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One closed-loop experiment of the Section IV plant.
+
+    Parameters
+    ----------
+    estimator : {"ukf"}
+    mode : {"hce", "cautious", "dual"}
+    q3_fraction : float, optional
+        Q3 = -q3_fraction Q1 instead of the mode's value (0 <= fraction <= 1).
+    n_steps : int
+        Samples k = 0 ... n_steps - 1 (126 gives k = 0..125 of the cost C).
+    dt : float
+        Sampling period (s).
+    square_hz : float
+        Reference square-wave frequency (Hz).
+    noise_var : float
+        Output-noise variance, e_k ~ N(0, noise_var I).
+    u_max : float or None
+        Actuator bound |u_i| <= u_max (4 in the paper scenario).
+    q1, q2, r, q_rho, p0 : float
+        Q1 = q1 I, Q2 = q2 I, R = r I, Q_rho = q_rho I, P0 = p0 I.
+    hidden_f, hidden_g : int
+        Hidden units of the networks.
+    alpha, beta : float
+        UT parameters (kappa = 3 - N).
+    """
+
+    estimator: str = "ukf"
+    mode: str = "dual"
+    q3_fraction: float | None = None
+    n_steps: int = 126
+    dt: float = 0.02
+    square_hz: float = 0.5
+    noise_var: float = 0.0015
+    u_max: float | None = 4.0
+    q1: float = 1.0
+    q2: float = 0.01
+    r: float = 0.0015
+    q_rho: float = 1e-8
+    p0: float = 1.0
+    hidden_f: int = 6
+    hidden_g: int = 5
+    alpha: float = 1e-3
+    beta: float = 2.0
+
+    def __post_init__(self):
+        check_positive_int(self.n_steps, "n_steps", "Scenario")
+        if self.mode not in MODES:
+            raise parameter_error("mode", "Scenario", f"be one of {sorted(MODES)}", self.mode)
+        if self.q3_fraction is not None and not 0.0 <= self.q3_fraction <= 1.0:
+            raise parameter_error(
+                "q3_fraction", "Scenario", "satisfy 0 <= q3_fraction <= 1", self.q3_fraction
+            )
+
+    s = 2  # the Section IV plant is 2x2
+
+    def with_(self, **changes) -> Scenario:
+        """A copy with some fields changed."""
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """Plain-dict form (for config.json)."""
+        return asdict(self)
+
+    def plant(self):
+        """The Section IV plant."""
+        return paper_plant(dt=self.dt)
+
+    def controller(self, name: str = "ctrl") -> DualIDCController:
+        """The controller this scenario describes."""
+        s = self.s
+        Q1 = self.q1 * np.eye(s)
+        Q3 = None if self.q3_fraction is None else -self.q3_fraction * Q1
+        N = DualIDCController.n_weights_for(s, 1, 0, self.hidden_f, self.hidden_g)
+        return DualIDCController(
+            s,
+            1,
+            0,
+            hidden_f=self.hidden_f,
+            hidden_g=self.hidden_g,
+            estimator=self.estimator,
+            mode=self.mode,
+            Q1=Q1,
+            Q2=self.q2 * np.eye(s),
+            Q3=Q3,
+            R=self.r * np.eye(s),
+            Q_rho=self.q_rho * np.eye(N),
+            P0=self.p0 * np.eye(N),
+            alpha=self.alpha,
+            beta=self.beta,
+            u_max=self.u_max,
+            dt=self.dt,
+            name=name,
+        )
+
+    def reference(self) -> np.ndarray:
+        """y_d_0 ... y_d_{n_steps}, shape (2, n_steps + 1) (one sample ahead)."""
+        return paper_reference(self.n_steps + 1, dt=self.dt, freq=self.square_hz)
+
+
+#: The paper preset (DESIGN.md), dual UKF mode.
+PAPER = Scenario()
