@@ -40,9 +40,7 @@ class RegressorLayout:
         check_positive_int(self.n, "n", owner)
         check_positive_int(self.p, "p", owner, minimum=0)
         if self.p > self.n:
-            raise parameter_error(
-                "p", owner, f"satisfy 0 <= p <= n = {self.n}", self.p
-            )
+            raise parameter_error("p", owner, f"satisfy 0 <= p <= n = {self.n}", self.p)
 
     @property
     def dim(self) -> int:

@@ -265,7 +265,9 @@ class DualIDCController(ct.NonlinearIOSystem):
         Q2 = PRESET["Q2"] * np.eye(s) if Q2 is None else Q2
         Q3 = Q3m if Q3 is None else Q3
         q1, q2, q3 = validate_weighting(Q1, Q2, Q3, s, owner)
-        R = check_matrix(PRESET["R"] * np.eye(s) if R is None else R, (s, s), "R", owner)
+        R = check_matrix(
+            PRESET["R"] * np.eye(s) if R is None else R, (s, s), "R", owner
+        )
         Q_rho = PRESET["Q_rho"] * np.eye(N) if Q_rho is None else Q_rho
         Q_rho = check_matrix(Q_rho, (N, N), "Q_rho", owner)
         self.P0 = check_matrix(
@@ -274,7 +276,9 @@ class DualIDCController(ct.NonlinearIOSystem):
         if u_max is not None:
             u_max = check_positive_real(u_max, "u_max", owner)
         weights = UTWeights.create(N, alpha, beta, kappa, owner)
-        self.core = IDCCore(self.layout, estimator, q1, q2, q3, R, Q_rho, weights, u_max)
+        self.core = IDCCore(
+            self.layout, estimator, q1, q2, q3, R, Q_rho, weights, u_max
+        )
         self.n_updates = 0  # committed steps (state updates)
         self.n_evaluations = 0  # distinct (state, input) steps computed
         self._steps: OrderedDict = OrderedDict()

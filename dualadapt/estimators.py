@@ -59,8 +59,11 @@ class UTWeights:
     Attributes
     ----------
     Wm, Wc : ndarray, shape (2N + 1,)
-        Mean and covariance weights (from filterpy's
-        ``MerweScaledSigmaPoints``, which implements the same formulas).
+        Mean and covariance weights. Same formulas as filterpy's
+        ``MerweScaledSigmaPoints`` (see :attr:`points`), but N + lambda is
+        formed as alpha^2 (N + kappa): at alpha = 1e-3 the textbook
+        N + (alpha^2 (N + kappa) - N) cancels 65 against 65 and loses 9
+        digits.
     """
 
     n: int
@@ -110,11 +113,17 @@ class UTWeights:
 
     @property
     def Wm(self) -> np.ndarray:
-        return self.points.Wm
+        """W_m(1) = lambda / (N + lambda), W_m(i) = w for i >= 2."""
+        Wm = np.full(2 * self.n + 1, self.w)
+        Wm[0] = 1.0 - 2 * self.n * self.w  # = lambda / (N + lambda)
+        return Wm
 
     @property
     def Wc(self) -> np.ndarray:
-        return self.points.Wc
+        """W_c(1) = W_m(1) + 1 - alpha^2 + beta, W_c(i) = w for i >= 2."""
+        Wc = self.Wm
+        Wc[0] += 1.0 + self.central_excess
+        return Wc
 
 
 def sigma_points(z: np.ndarray, P: np.ndarray, weights: UTWeights):

@@ -65,9 +65,7 @@ def validate_weighting(Q1, Q2, Q3, s: int, owner: str):
     Q3 = check_diagonal(Q3, s, "Q3", owner, sign="any")
     q1, q3 = np.diag(Q1), np.diag(Q3)
     if np.any(q3 > 0) or np.any(q3 < -q1):
-        raise parameter_error(
-            "Q3", owner, "satisfy -Q1 <= Q3 <= 0 element-wise", Q3
-        )
+        raise parameter_error("Q3", owner, "satisfy -Q1 <= Q3 <= 0 element-wise", Q3)
     return q1, np.diag(Q2), q3
 
 
@@ -139,9 +137,10 @@ def ut_law_terms(F, G, q4, weights: UTWeights):
     mGqT = np.swapaxes(mG, -1, -2) * q4  # m_G' Q4
     c, w = weights.central_excess, weights.w
     # kappa_Gf = sum_i W_c(i) D_G(i)' Q4 D_F(i)                            (12)
-    kappa_gf = w * (dGqT @ dF_rows[..., :, None])[..., 0] + c * (
-        mGqT @ mF[..., :, None]
-    )[..., 0]
+    kappa_gf = (
+        w * (dGqT @ dF_rows[..., :, None])[..., 0]
+        + c * (mGqT @ mF[..., :, None])[..., 0]
+    )
     # N_GG = sum_i W_c(i) D_G(i)' Q4 D_G(i)                                (13)
     N_gg = w * (dGqT @ dG_rows) + c * (mGqT @ mG)
     return f_hat, G_hat, N_gg, kappa_gf

@@ -68,10 +68,15 @@ class Scenario:
     def __post_init__(self):
         check_positive_int(self.n_steps, "n_steps", "Scenario")
         if self.mode not in MODES:
-            raise parameter_error("mode", "Scenario", f"be one of {sorted(MODES)}", self.mode)
+            raise parameter_error(
+                "mode", "Scenario", f"be one of {sorted(MODES)}", self.mode
+            )
         if self.q3_fraction is not None and not 0.0 <= self.q3_fraction <= 1.0:
             raise parameter_error(
-                "q3_fraction", "Scenario", "satisfy 0 <= q3_fraction <= 1", self.q3_fraction
+                "q3_fraction",
+                "Scenario",
+                "satisfy 0 <= q3_fraction <= 1",
+                self.q3_fraction,
             )
 
     s = 2  # the Section IV plant is 2x2

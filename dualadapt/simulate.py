@@ -103,7 +103,9 @@ def draw_trial_inputs(seed, n_weights: int, s: int, n_steps: int, noise_var: flo
     if not isinstance(seed, np.random.SeedSequence):
         seed = np.random.SeedSequence(seed)
     noise_seq, weight_seq = seed.spawn(2)
-    noise = np.random.default_rng(noise_seq).normal(0.0, np.sqrt(noise_var), (s, n_steps))
+    noise = np.random.default_rng(noise_seq).normal(
+        0.0, np.sqrt(noise_var), (s, n_steps)
+    )
     b = INITIAL_WEIGHT_BOUND
     z0 = np.random.default_rng(weight_seq).uniform(-b, b, n_weights)
     return z0, noise
@@ -157,7 +159,14 @@ def run_closed_loop(
     for k in range(n_steps):
         y = plant.regressor.latest_output(x)
         res = core.step(
-            z, P, x_prev, u_prev, y, y_d[:, k + 1], correct=k >= 1, evaluation=evaluation
+            z,
+            P,
+            x_prev,
+            u_prev,
+            y,
+            y_d[:, k + 1],
+            correct=k >= 1,
+            evaluation=evaluation,
         )
         x = plant.step(x, res.u, noise[..., k])  # y_{k+1} by (1)
         ys[..., k], us[..., k] = y, res.u
@@ -191,7 +200,11 @@ def simulate(scenario: Scenario = PAPER, seed=0) -> Trial:
     """
     plant, controller = scenario.plant(), scenario.controller()
     z0, noise = draw_trial_inputs(
-        seed, controller.layout.n_weights, scenario.s, scenario.n_steps, scenario.noise_var
+        seed,
+        controller.layout.n_weights,
+        scenario.s,
+        scenario.n_steps,
+        scenario.noise_var,
     )
     return run_closed_loop(plant, controller, scenario.reference(), noise, z0)
 

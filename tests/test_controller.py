@@ -1,0 +1,157 @@
+import control as ct
+import filterpy.kalman as fk
+import numpy as np
+import pytest
+
+import dualadapt as da
+
+
+def ct_trial(scenario, seed, controller=None):
+    """One trial through ct.interconnect + ct.input_output_response."""
+    plant = scenario.plant()
+    ctrl = controller or scenario.controller()
+    z0, noise = da.draw_trial_inputs(
+        seed, ctrl.layout.n_weights, 2, scenario.n_steps, scenario.noise_var
+    )
+    y_d = scenario.reference()
+    loop = da.closed_loop(plant, ctrl)
+    x0 = np.concatenate([np.zeros(2), ctrl.initial_state(z0=z0)])
+    T = scenario.dt * np.arange(scenario.n_steps)
+    resp = ct.input_output_response(loop, T, np.vstack([y_d[:, 1:], noise]), x0)
+    return resp, ctrl
+
+
+def test_public_types():
+    c = da.DualIDCController(s=2, n=1, p=0, dt=0.02)
+    assert isinstance(c, ct.NonlinearIOSystem) and c.isdtime()
+    assert issubclass(da.PredictiveUKF, fk.UnscentedKalmanFilter)
+    N = 65
+    assert c.nstates == N + N * N + 2 + 2 + 1
+    assert c.state_labels[N] == "P[0,0]" and c.state_labels[N + 1] == "P[0,1]"
+    assert c.input_labels == ["y[0]", "y[1]", "r[0]", "r[1]"]
+    assert c.output_labels == ["u[0]", "u[1]"]
+
+
+def test_state_layout_roundtrip(rng):
+    c = da.DualIDCController(2, 1, 0)
+    z0 = rng.normal(size=65)
+    x = c.initial_state(z0=z0)
+    z, P, xr, up, k = c.unpack(x)
+    np.testing.assert_array_equal(z, z0)
+    np.testing.assert_array_equal(P, np.eye(65))
+    assert k == 0 and not xr.any() and not up.any()
+    # same seed, same z0: i.i.d. U(-0.2, 0.2)
+    np.testing.assert_array_equal(c.initial_state(rng=5), c.initial_state(rng=5))
+    zs = c.initial_weights(rng=1)
+    assert zs.min() >= -0.2 and zs.max() <= 0.2
+
+
+@pytest.mark.parametrize("mode", ["hce", "cautious", "dual"])
+def test_python_control_loop_equals_native(mode):
+    sc = da.PAPER.with_(mode=mode)
+    resp, _ = ct_trial(sc, seed=7)
+    native = da.simulate(sc, seed=7)
+    np.testing.assert_allclose(resp.outputs[:2], native.y, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(resp.outputs[2:], native.u, rtol=0, atol=1e-9)
+    cost = da.tracking_cost(native.y_d, resp.outputs[:2])
+    assert cost == pytest.approx(float(native.cost), rel=1e-9)
+
+
+def test_estimator_update_runs_once_per_step(monkeypatch):
+    sc = da.PAPER.with_(n_steps=20)
+    ctrl = sc.controller()
+    seen = []
+    step = ctrl.core.step
+
+    def counting_step(z, P, x_prev, u_prev, y, y_d, **kw):
+        seen.append(
+            (
+                z.tobytes(),
+                P.tobytes(),
+                x_prev.tobytes(),
+                u_prev.tobytes(),
+                y.tobytes(),
+                y_d.tobytes(),
+            )
+        )
+        return step(z, P, x_prev, u_prev, y, y_d, **kw)
+
+    object.__setattr__(ctrl.core, "step", counting_step)
+    resp, _ = ct_trial(sc, seed=1, controller=ctrl)
+    # python-control called the output function several times per step ...
+    assert len(seen) == ctrl.n_evaluations
+    # ... yet no (state, input) pair was computed twice, and the state moved
+    # on exactly once per sample
+    assert len(set(seen)) == len(seen)
+    assert ctrl.n_updates == sc.n_steps
+    # the measurements the estimator learned from are the plant outputs
+    ys = {np.frombuffer(k[4]).tobytes() for k in seen}
+    for k in range(sc.n_steps):
+        assert resp.outputs[:2, k].tobytes() in ys
+
+
+def test_input_bound_clips_and_estimator_sees_applied_input():
+    sc = da.PAPER.with_(mode="hce", u_max=0.3, n_steps=30)
+    trial = da.simulate(sc, seed=2)
+    assert np.abs(trial.u).max() <= 0.3
+    assert np.isclose(np.abs(trial.u).max(), 0.3)  # the bound is active
+    ctrl = sc.controller()
+    z0, _ = da.draw_trial_inputs(2, 65, 2, 30, sc.noise_var)
+    state = ctrl.initial_state(z0=z0)
+    y_d = sc.reference()
+    u = ctrl.outfcn(0.0, state, np.r_[0.0, 0.0, y_d[:, 1]], {})
+    new = ctrl.updfcn(0.0, state, np.r_[0.0, 0.0, y_d[:, 1]], {})
+    np.testing.assert_array_equal(ctrl.unpack(new)[3], u)
+    unbounded = da.simulate(sc.with_(u_max=None), seed=2)
+    assert np.abs(unbounded.u).max() > 0.3
+
+
+def siso_plant():
+    return da.affine_plant(
+        lambda x: 0.8 * np.sin(x), lambda x: (1.5 + 0.5 * np.cos(x))[..., None], s=1
+    )
+
+
+def mimo_n2p1_plant():
+    def f(x):  # x = [y_{k-1}, y_k, u_{k-1}], each of length 2
+        return np.stack(
+            [
+                0.5 * np.sin(x[..., 2]) + 0.2 * x[..., 0] + 0.1 * np.tanh(x[..., 4]),
+                0.2 * np.cos(x[..., 3]) * x[..., 1] + 0.1 * x[..., 5],
+            ],
+            -1,
+        )
+
+    def G(x):
+        row1 = np.stack(
+            [1.5 + 0.3 * np.sin(x[..., 2]), 0.2 * np.ones_like(x[..., 0])], -1
+        )
+        row2 = np.stack([0.1 * np.cos(x[..., 3]), 1.2 + 0.2 * np.cos(x[..., 2])], -1)
+        return np.stack([row1, row2], -2)
+
+    return da.affine_plant(f, G, s=2, n=2, p=1)
+
+
+@pytest.mark.parametrize(
+    "plant_factory,s,n,p", [(siso_plant, 1, 1, 0), (mimo_n2p1_plant, 2, 2, 1)]
+)
+@pytest.mark.parametrize("mode", ["hce", "dual"])
+def test_other_plants_track(plant_factory, s, n, p, mode):
+    plant = plant_factory()
+    ctrl = da.DualIDCController(s, n, p, mode=mode, u_max=5.0)
+    T = 300
+    r = da.filtered_square_wave(T + 1)
+    y_d = np.tile(r, (s, 1)) * np.array([1, -1][:s])[:, None]
+    rng = np.random.default_rng(0)
+    z0, e = ctrl.initial_weights(rng), rng.normal(0, 0.02, (s, T))
+    trial = da.run_closed_loop(plant, ctrl, y_d, e, z0)
+    late = slice(T // 2, T)
+    mse = np.mean((trial.y - trial.y_d)[:, late] ** 2)
+    assert mse < 0.02 * np.mean(trial.y_d[:, late] ** 2)
+    # and the python-control path agrees for the first samples
+    loop = da.closed_loop(plant, ctrl)
+    x0 = np.concatenate([np.zeros(plant.nstates), ctrl.initial_state(z0=z0)])
+    resp = ct.input_output_response(
+        loop, trial.t[:40], np.vstack([y_d[:, 1:41], e[:, :40]]), x0
+    )
+    np.testing.assert_allclose(resp.outputs[:s], trial.y[:, :40], atol=1e-9)

@@ -1,0 +1,123 @@
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+import dualadapt as da
+
+
+def direct_cost(u, F, G, y_d, Q1, Q2, Q4, R, Wm, Wc):
+    """(14) with (7)-(9) evaluated as the paper writes them (extended precision)."""
+    u = np.asarray(u, dtype=np.longdouble)
+    f_hat = Wm @ F
+    G_hat = np.tensordot(Wm, G, axes=1)
+    DF, DG = F - f_hat, G - G_hat  # (10)
+    y_hat = f_hat + G_hat @ u  # (7)
+    dev = DF + DG @ u
+    Pyy = R + (Wc[:, None] * dev).T @ dev  # (9)
+    e = y_hat - y_d
+    return float(e @ Q1 @ e + np.trace(Q4 @ Pyy) + u @ Q2 @ u)
+
+
+def random_problem(rng, N, s, spread):
+    F = rng.normal(size=s) + spread * rng.normal(size=(2 * N + 1, s))
+    G = (
+        2 * np.eye(s)
+        + 0.3 * rng.normal(size=(s, s))
+        + spread * rng.normal(size=(2 * N + 1, s, s))
+    )
+    Q1 = np.diag(rng.uniform(0.5, 2.0, s))
+    Q2 = np.diag(rng.uniform(0.01, 0.5, s))
+    Q3 = -np.diag(rng.uniform(0, 1, s)) @ Q1
+    return F, G, rng.normal(size=s), Q1, Q2, Q3
+
+
+@pytest.mark.parametrize(
+    "N,s,alpha,spread",
+    [(4, 2, 0.8, 0.5), (6, 3, 1.0, 0.5), (65, 2, 1e-3, 1e-3), (10, 1, 0.3, 0.2)],
+)
+def test_theorem1_is_the_minimiser_of_14(rng, N, s, alpha, spread):
+    w = da.UTWeights.create(N, alpha, 2.0)
+    Wm = w.Wm.astype(np.longdouble)
+    Wc = w.Wc.astype(np.longdouble)
+    for _ in range(3):
+        F, G, y_d, Q1, Q2, Q3 = random_problem(rng, N, s, spread)
+        R = 0.01 * np.eye(s)
+        u = da.ut_control_law(F, G, y_d, np.diag(Q1), np.diag(Q2), np.diag(Q3), w)
+        args = tuple(
+            a.astype(np.longdouble) for a in (F, G, y_d, Q1, Q2, Q1 + Q3, R)
+        ) + (Wm, Wc)
+        res = minimize(
+            direct_cost, np.zeros(s), args=args, method="BFGS", options={"gtol": 1e-10}
+        )
+        np.testing.assert_allclose(u, res.x, rtol=1e-5, atol=1e-6)
+        assert direct_cost(u, *args) <= res.fun + 1e-9
+
+
+def test_hce_reduces_to_certainty_equivalence(rng):
+    N, s = 65, 2
+    w = da.UTWeights.create(N)
+    F, G, y_d, Q1, Q2, _ = random_problem(rng, N, s, 1e-3)
+    u = da.ut_control_law(F, G, y_d, np.diag(Q1), np.diag(Q2), -np.diag(Q1), w)
+    f_hat = F[0] + w.w * (F[1:] - F[0]).sum(0)
+    G_hat = G[0] + w.w * (G[1:] - G[0]).sum(0)
+    # CE law: minimise ||Q1^(1/2) (f + G u - y_d)||^2 + ||Q2^(1/2) u||^2 by least squares
+    A = np.vstack([np.sqrt(Q1) @ G_hat, np.sqrt(Q2)])
+    b = np.concatenate([np.sqrt(Q1) @ (y_d - f_hat), np.zeros(s)])
+    np.testing.assert_allclose(u, np.linalg.lstsq(A, b, rcond=None)[0], rtol=1e-10)
+    # and differs from it once caution is switched on
+    u_caut = da.ut_control_law(F, G, y_d, np.diag(Q1), np.diag(Q2), 0 * np.diag(Q1), w)
+    assert not np.allclose(u_caut, u, rtol=1e-6)
+
+
+def test_law_is_batched(rng):
+    N, s = 5, 2
+    w = da.UTWeights.create(N, 0.9, 2.0)
+    Fs, Gs, yds = [], [], []
+    for _ in range(3):
+        F, G, y_d, Q1, Q2, Q3 = random_problem(rng, N, s, 0.3)
+        Fs.append(F), Gs.append(G), yds.append(y_d)
+    q = (np.diag(Q1), np.diag(Q2), np.diag(Q3))
+    ub = da.ut_control_law(np.array(Fs), np.array(Gs), np.array(yds), *q, w)
+    for b in range(3):
+        np.testing.assert_allclose(
+            ub[b], da.ut_control_law(Fs[b], Gs[b], yds[b], *q, w), rtol=1e-12
+        )
+
+
+def test_modes_set_q3():
+    Q1 = np.diag([2.0, 3.0])
+    np.testing.assert_array_equal(da.q3_for_mode("hce", Q1), -Q1)
+    np.testing.assert_array_equal(da.q3_for_mode("cautious", Q1), 0 * Q1)
+    np.testing.assert_allclose(da.q3_for_mode("dual", Q1), -0.7 * Q1)
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        (
+            {"Q1": np.array([[1.0, 0.1], [0.1, 1.0]])},
+            "'Q1' parameter of DualIDCController must be a diagonal",
+        ),
+        ({"Q1": -np.eye(2)}, "'Q1' parameter .* real positive"),
+        ({"Q2": np.zeros((2, 2))}, "'Q2' parameter .* real positive"),
+        (
+            {"Q3": 0.5 * np.eye(2)},
+            r"'Q3' parameter of DualIDCController must satisfy -Q1 <= Q3 <= 0 element-wise. Got diag\(\[0.5, 0.5\]\)",
+        ),
+        ({"Q3": -2 * np.eye(2)}, "'Q3' parameter .* -Q1 <= Q3 <= 0"),
+        (
+            {"Q1": np.eye(3)},
+            r"'Q1' parameter of DualIDCController; expected \(2, 2\) but found \(3, 3\)",
+        ),
+        ({"R": np.eye(3)}, r"'R' parameter .* expected \(2, 2\)"),
+        ({"P0": np.eye(3)}, r"'P0' parameter .* expected \(65, 65\)"),
+        ({"Q_rho": np.eye(2)}, r"'Q_rho' parameter .* expected \(65, 65\)"),
+        ({"mode": "bold"}, "'mode' parameter"),
+        ({"estimator": "pf"}, "'estimator' parameter"),
+        ({"u_max": -1.0}, "'u_max' parameter"),
+        ({"alpha": -1.0}, "'alpha' parameter"),
+    ],
+)
+def test_bad_parameters_raise_value_error_naming_them(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        da.DualIDCController(2, 1, 0, **kwargs)
