@@ -9,8 +9,24 @@ of Theorem 1 computes u_k.
 
 from .affine import RegressorLayout, affine_output
 from .controller import DualIDCController, IDCCore, StepResult
-from .estimators import PredictiveUKF, UTWeights, sigma_points, ut_correct
-from .idc import MODES, idc_solve, q3_for_mode, ut_control_law, ut_law_terms
+from .estimators import (
+    PredictiveEKF,
+    PredictiveUKF,
+    UTWeights,
+    ekf_correct,
+    measurement_jacobian,
+    sigma_points,
+    ut_correct,
+)
+from .idc import (
+    MODES,
+    idc_solve,
+    linearised_control_law,
+    linearised_law_terms,
+    q3_for_mode,
+    ut_control_law,
+    ut_law_terms,
+)
 from .networks import NetworkLayout
 from .plants import AffinePlant, affine_plant, paper_f, paper_G, paper_plant
 from .scenarios import PAPER, Scenario
@@ -32,6 +48,10 @@ __all__ = [
     "Scenario",
     "Trial",
     "closed_loop",
+    "ekf_correct",
+    "linearised_control_law",
+    "linearised_law_terms",
+    "measurement_jacobian",
     "draw_trial_inputs",
     "run_closed_loop",
     "simulate",
@@ -40,6 +60,7 @@ __all__ = [
     "DualIDCController",
     "IDCCore",
     "NetworkLayout",
+    "PredictiveEKF",
     "PredictiveUKF",
     "RegressorLayout",
     "StepResult",

@@ -26,13 +26,25 @@ from ._validation import (
     parameter_error,
 )
 from .affine import affine_output
-from .estimators import Correction, UTWeights, sigma_points, ut_correct
-from .idc import q3_for_mode, ut_control_law, validate_weighting
+from .estimators import (
+    Correction,
+    UTWeights,
+    ekf_correct,
+    measurement_jacobian,
+    sigma_points,
+    ut_correct,
+)
+from .idc import (
+    linearised_control_law,
+    q3_for_mode,
+    ut_control_law,
+    validate_weighting,
+)
 from .networks import NetworkLayout
 
 __all__ = ["DualIDCController", "IDCCore", "StepResult"]
 
-ESTIMATORS = ("ukf",)
+ESTIMATORS = ("ukf", "ekf")
 
 #: Paper preset (DESIGN.md): Q1 = I, Q2 = 0.01 I, R = 0.0015 I,
 #: Q_rho = 1e-8 I, P0 = I, z_0 ~ U(-0.2, 0.2).
@@ -75,7 +87,8 @@ class IDCCore:
     Parameters
     ----------
     layout : NetworkLayout
-    estimator : {"ukf"}
+    estimator : {"ukf", "ekf"}
+        Unscented (Section III) or linearised (the EKF comparison).
     q1, q2, q3 : ndarray, shape (s,)
         Diagonals of Q1, Q2, Q3.
     R : ndarray, shape (s, s)
@@ -96,7 +109,7 @@ class IDCCore:
     u_max: float | None = None
 
     def evaluate(self, z, P, x) -> tuple:
-        """Networks at the sigma points of (z, P) for regressor x.
+        """The networks at (z, P) for regressor x, as the estimator needs.
 
         Parameters
         ----------
@@ -106,27 +119,41 @@ class IDCCore:
 
         Returns
         -------
-        (L, F, G) : tuple of ndarray
-            Cholesky factor (..., N, N), f~ (..., 2N + 1, s) and
-            G~ (..., 2N + 1, s, s) at every sigma point.
+        tuple of ndarray
+            UKF: ``(L, F, G)``, the Cholesky factor (..., N, N), f~
+            (..., 2N + 1, s) and G~ (..., 2N + 1, s, s) at every sigma
+            point. EKF: ``(P, f, G, A, C)``, f~, G~ and their Jacobians
+            at z.
         """
+        if self.estimator == "ekf":
+            return (P, *self.layout.jacobians(z, x))
         Z, L = sigma_points(z, P, self.weights)
         F, G = self.layout.evaluate(Z, x[..., None, :])  # Sec. III-A propagation
         return L, F, G
 
     def correct(self, z, P, evaluation, u_prev, y):
-        """Predictive correction with y_k (Sec. III-A).
+        """Predictive correction with y_k (Sec. III-A, or its EKF analogue).
 
         Returns ``(z_{k+1|k}, P_{k+1|k}, Correction)``.
         """
+        if self.estimator == "ekf":
+            _, f, G, A, C = evaluation
+            y_hat = affine_output(f, G, u_prev)  # h of (5) at z_{k|k-1}
+            H = measurement_jacobian(A, C, u_prev)
+            return ekf_correct(z, P, y_hat, H, y, self.R, self.Q_rho)
         L, F, G = evaluation
         Y = affine_output(F, G, u_prev[..., None, :])  # Y_i = F_i + G_i u_{k-1}
         return ut_correct(z, P, L, Y, y, self.R, self.Q_rho, self.weights)
 
     def law(self, evaluation, y_d) -> np.ndarray:
-        """u_k of (11), bounded by ``u_max``."""
-        _, F, G = evaluation
-        u = ut_control_law(F, G, y_d, self.q1, self.q2, self.q3, self.weights)
+        """u_k of (11) (or its linearised analogue), bounded by ``u_max``."""
+        q = (self.q1, self.q2, self.q3)
+        if self.estimator == "ekf":
+            P, f, G, A, C = evaluation
+            u = linearised_control_law(f, G, A, C, P, y_d, *q)
+        else:
+            _, F, G = evaluation
+            u = ut_control_law(F, G, y_d, *q, self.weights)
         if self.u_max is not None:
             u = np.clip(u, -self.u_max, self.u_max)
         return u
@@ -167,7 +194,7 @@ class IDCCore:
 
 
 class DualIDCController(ct.NonlinearIOSystem):
-    """UKF dual adaptive neuro-controller (Theorem 1) as a discrete I/O system.
+    """Dual adaptive neuro-controller (Theorem 1) as a discrete I/O system.
 
     Parameters
     ----------
@@ -177,8 +204,9 @@ class DualIDCController(ct.NonlinearIOSystem):
         Past outputs and inputs in the regressor, 0 <= p <= n.
     hidden_f, hidden_g : int
         Hidden units L_f of f~ (2) and L_G of G~ (3).
-    estimator : {"ukf"}
-        Weight estimator of Section III-A.
+    estimator : {"ukf", "ekf"}
+        Weight estimator: the UKF of Section III-A, or the EKF comparison
+        of Table I (with the linearised IDC law).
     mode : {"hce", "cautious", "dual"}
         Sets Q3 = -Q1, 0 or -0.7 Q1 unless ``Q3`` is given.
     Q1, Q2, Q3 : array_like, shape (s, s), optional

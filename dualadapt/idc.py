@@ -9,7 +9,10 @@ with y_hat = f_hat + G_hat u (7) and P_yy(u) from (9) gives
     u = (G' Q1 G + Q2 + N_GG)^{-1} (G' Q1 (y_d - f) - kappa_Gf)     (11)
 
 where kappa_Gf (12) and N_GG (13) are UT sums over the sigma points and
-Q4 = Q1 + Q3. The weighting matrices are diagonal, so they are carried as
+Q4 = Q1 + Q3. The EKF analogue replaces the sigma-point sums by the
+linearised covariance P_yy(u) = R + H(u) P H(u)', H(u) = A + sum_j u_j C_j
+(docs/reproduction.md derives it); both end in :func:`idc_solve`. The
+weighting matrices are diagonal, so they are carried as
 their diagonals (shape (s,)). All functions take leading batch dimensions.
 """
 
@@ -23,6 +26,8 @@ from .estimators import UTWeights, ut_mean
 __all__ = [
     "MODES",
     "idc_solve",
+    "linearised_control_law",
+    "linearised_law_terms",
     "q3_for_mode",
     "ut_control_law",
     "ut_law_terms",
@@ -170,3 +175,61 @@ def ut_control_law(F, G, y_d, q1, q2, q3, weights: UTWeights) -> np.ndarray:
         return idc_solve(f_hat, G_hat, y_d, q1, q2)
     f_hat, G_hat, N_gg, kappa_gf = ut_law_terms(F, G, q4, weights)
     return idc_solve(f_hat, G_hat, y_d, q1, q2, N_gg, kappa_gf)
+
+
+def linearised_law_terms(A, C, P, q4):
+    """N and kappa of the linearised IDC law (the EKF analogue of (12), (13)).
+
+    With P_yy(u) = R + H(u) P H(u)', H(u) = A + sum_j u_j C_j,
+    tr(Q4 P_yy(u)) = const + 2 u' kappa + u' N u with
+
+        kappa_j = tr(Q4 C_j P A'),   N_jl = tr(Q4 C_j P C_l').
+
+    Parameters
+    ----------
+    A : ndarray, shape (..., s, N)
+        df~/dz at z_{k+1|k}.
+    C : ndarray, shape (..., s, s, N)
+        dG~/dz, ``C[..., :, j, :]`` = C_j.
+    P : ndarray, shape (..., N, N)
+        P_{k+1|k}.
+    q4 : ndarray, shape (s,)
+        Diagonal of Q4.
+
+    Returns
+    -------
+    N_gg : ndarray, shape (..., s, s)
+    kappa_gf : ndarray, shape (..., s)
+    """
+    CP = C @ P[..., None, :, :]  # C_j P, shape (..., s_i, s_j, N)
+    CPq = CP * q4[:, None, None]  # rows i weighted by Q4
+    kappa_gf = np.einsum("...ijn,...in->...j", CPq, A)  # tr(Q4 C_j P A')
+    N_gg = np.einsum("...ijn,...iln->...jl", CPq, C)  # tr(Q4 C_j P C_l')
+    return 0.5 * (N_gg + np.swapaxes(N_gg, -1, -2)), kappa_gf
+
+
+def linearised_control_law(f, G, A, C, P, y_d, q1, q2, q3) -> np.ndarray:
+    """The IDC law with the EKF's linearised output covariance.
+
+    u = (G' Q1 G + Q2 + N)^{-1} (G' Q1 (y_d - f) - kappa), with N, kappa
+    from :func:`linearised_law_terms`; the same solve as (11).
+
+    Parameters
+    ----------
+    f : ndarray, shape (..., s)
+    G : ndarray, shape (..., s, s)
+        Network outputs at z_{k+1|k} and x_k.
+    A, C, P :
+        As in :func:`linearised_law_terms`.
+    y_d : ndarray, shape (..., s)
+    q1, q2, q3 : ndarray, shape (s,)
+
+    Returns
+    -------
+    u : ndarray, shape (..., s)
+    """
+    q4 = q1 + q3  # Q4 = Q1 + Q3
+    if not np.any(q4):
+        return idc_solve(f, G, y_d, q1, q2)
+    N_gg, kappa_gf = linearised_law_terms(A, C, P, q4)
+    return idc_solve(f, G, y_d, q1, q2, N_gg, kappa_gf)

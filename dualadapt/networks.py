@@ -154,10 +154,60 @@ class NetworkLayout:
         G : ndarray, shape (..., s, s)
             G~ of (3): G~_ij = phi_G' v_{i,j}.
         """
+        return self._forward(z, x)[:2]
+
+    def _forward(self, z, x):
+        """f~ (2), G~ (3) and the intermediate terms the Jacobians reuse."""
         w, _, v, _ = self.split(z)
         phi_f, phi_g = self.hidden(z, x)
         s, lg = self.s, self.hidden_g
-        f = (w @ phi_f[..., :, None])[..., 0]  # (2)
+        f = (w @ phi_f[..., :, None])[..., 0]  # (2): f~_i = phi_f' w_i
         v_flat = v.reshape(*v.shape[:-3], s * s, lg)
-        G = (v_flat @ phi_g[..., :, None])[..., 0]  # (3)
-        return f, G.reshape(*G.shape[:-1], s, s)
+        G = (v_flat @ phi_g[..., :, None])[..., 0]  # (3): G~_ij = phi_G' v_ij
+        return f, G.reshape(*G.shape[:-1], s, s), w, v_flat, phi_f, phi_g
+
+    def jacobians(self, z: np.ndarray, x: np.ndarray):
+        """f~, G~ and their analytic Jacobians with respect to z (for the EKF).
+
+        Parameters
+        ----------
+        z : ndarray, shape (..., N)
+        x : ndarray, shape (..., s (n + p))
+            Broadcast against the batch dimensions of ``z``.
+
+        Returns
+        -------
+        f : ndarray, shape (..., s)
+        G : ndarray, shape (..., s, s)
+        A : ndarray, shape (..., s, N)
+            df~/dz; zero in the r columns.
+        C : ndarray, shape (..., s, s, N)
+            dG~/dz; ``C[..., :, j, :]`` is C_j = dG~_{:, j}/dz, zero in the
+            q columns.
+        """
+        f, G, w, v_flat, phi_f, phi_g = self._forward(z, x)
+        s, lf, lg = self.s, self.hidden_f, self.hidden_g
+        xt = self.augment(x)
+        batch = G.shape[:-2]
+        N, nq = self.n_weights, self.n_q
+        A = np.zeros((*batch, s, N))
+        C = np.zeros((*batch, s * s, N))
+        # d f~_i / d w_i = phi_f; d f~_i / d s_j = w_ij phi_j (1 - phi_j) x~
+        eye_s = np.eye(s)
+        A[..., : s * lf] = (eye_s[:, :, None] * phi_f[..., None, None, :]).reshape(
+            *batch, s, s * lf
+        )
+        slope_f = w * (phi_f * (1.0 - phi_f))[..., None, :]  # (..., s, L_f)
+        A[..., s * lf : nq] = (
+            slope_f[..., :, :, None] * xt[..., None, None, :]
+        ).reshape(*batch, s, lf * self.n_inputs)
+        # d G~_il / d v_il = phi_G; d G~_il / d t_j = v_il,j psi_j (1 - psi_j) x~
+        eye_ss = np.eye(s * s)
+        C[..., nq : nq + s * s * lg] = (
+            eye_ss[:, :, None] * phi_g[..., None, None, :]
+        ).reshape(*batch, s * s, s * s * lg)
+        slope_g = v_flat * (phi_g * (1.0 - phi_g))[..., None, :]  # (..., s*s, L_G)
+        C[..., nq + s * s * lg :] = (
+            slope_g[..., :, :, None] * xt[..., None, None, :]
+        ).reshape(*batch, s * s, lg * self.n_inputs)
+        return f, G, A, C.reshape(*batch, s, s, N)

@@ -25,7 +25,7 @@ class Scenario:
 
     Parameters
     ----------
-    estimator : {"ukf"}
+    estimator : {"ukf", "ekf"}
     mode : {"hce", "cautious", "dual"}
     q3_fraction : float, optional
         Q3 = -q3_fraction Q1 instead of the mode's value (0 <= fraction <= 1).

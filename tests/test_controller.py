@@ -21,6 +21,12 @@ def ct_trial(scenario, seed, controller=None):
     return resp, ctrl
 
 
+def test_ekf_controller_acceptance():
+    for m in ["hce", "cautious", "dual"]:
+        c = da.DualIDCController(s=2, n=1, p=0, dt=0.02, estimator="ekf", mode=m)
+        assert c.core.estimator == "ekf" and c.mode == m
+
+
 def test_public_types():
     c = da.DualIDCController(s=2, n=1, p=0, dt=0.02)
     assert isinstance(c, ct.NonlinearIOSystem) and c.isdtime()
@@ -46,9 +52,10 @@ def test_state_layout_roundtrip(rng):
     assert zs.min() >= -0.2 and zs.max() <= 0.2
 
 
+@pytest.mark.parametrize("estimator", ["ukf", "ekf"])
 @pytest.mark.parametrize("mode", ["hce", "cautious", "dual"])
-def test_python_control_loop_equals_native(mode):
-    sc = da.PAPER.with_(mode=mode)
+def test_python_control_loop_equals_native(mode, estimator):
+    sc = da.PAPER.with_(mode=mode, estimator=estimator)
     resp, _ = ct_trial(sc, seed=7)
     native = da.simulate(sc, seed=7)
     np.testing.assert_allclose(resp.outputs[:2], native.y, rtol=0, atol=1e-9)

@@ -1,5 +1,6 @@
 from fractions import Fraction
 
+import filterpy.kalman as fk
 import numpy as np
 import pytest
 from filterpy.kalman import UnscentedKalmanFilter
@@ -174,3 +175,46 @@ def test_constructor_checks_shapes():
             Q=np.eye(3),
             alpha=0.0,
         )
+
+
+def test_ekf_matches_filterpy_update_then_predict(rng):
+    """PredictiveEKF.update == filterpy's ExtendedKalmanFilter update + predict."""
+    layout = da.NetworkLayout(2, 1, 0, 3, 2)
+    N = layout.n_weights
+    R, Q = 0.01 * np.eye(2), 1e-4 * np.eye(N)
+    z0, P0 = rng.uniform(-0.5, 0.5, N), 0.3 * np.eye(N)
+    ours = da.PredictiveEKF(N, 2, layout=layout, x=z0, P=P0, R=R, Q=Q)
+    ref = fk.ExtendedKalmanFilter(N, 2)
+    ref.x, ref.P, ref.R, ref.Q, ref.F = z0.copy(), P0.copy(), R, Q, np.eye(N)
+    for _ in range(4):
+        x, u, y = rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)
+        ours.propagate(x)
+        ours.update(y, u=u)
+
+        def hx(z, x=x, u=u):
+            f, G = layout.evaluate(z, x)
+            return f + G @ u
+
+        def jac(z, x=x, u=u):
+            _, _, A, C = layout.jacobians(z, x)
+            return A + np.einsum("ijn,j->in", C, u)
+
+        ref.update(y, jac, hx)
+        ref.predict()  # F = I, adds Q
+        np.testing.assert_allclose(ours.x, ref.x, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(ours.P, ref.P, rtol=1e-9, atol=1e-12)
+
+
+def test_ekf_exact_for_linear_measurement(rng):
+    N, s = 4, 2
+    R, Q = random_spd(rng, s, 0.1), 1e-3 * np.eye(N)
+    z, P = rng.normal(size=N), random_spd(rng, N)
+    ekf = da.PredictiveEKF(N, s, x=z, P=P, R=R, Q=Q)
+    for _ in range(10):
+        H, y = rng.normal(size=(s, N)), rng.normal(size=s)
+        ekf.update(y, lambda _z, H=H: H, lambda zz, H=H: H @ zz)
+        S = H @ P @ H.T + R
+        K = P @ H.T @ np.linalg.inv(S)
+        z, P = z + K @ (y - H @ z), P - K @ S @ K.T + Q
+        np.testing.assert_allclose(ekf.x, z, rtol=1e-10)
+        np.testing.assert_allclose(ekf.P, P, rtol=1e-10, atol=1e-12)

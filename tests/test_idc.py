@@ -121,3 +121,53 @@ def test_modes_set_q3():
 def test_bad_parameters_raise_value_error_naming_them(kwargs, match):
     with pytest.raises(ValueError, match=match):
         da.DualIDCController(2, 1, 0, **kwargs)
+
+
+def linearised_cost(u, f, G, A, C, P, y_d, Q1, Q2, Q4, R):
+    """(14) with the EKF's covariance P_yy(u) = R + H(u) P H(u)'."""
+    H = A + np.einsum("ijn,j->in", C, u)
+    e = f + G @ u - y_d
+    return e @ Q1 @ e + np.trace(Q4 @ (R + H @ P @ H.T)) + u @ Q2 @ u
+
+
+@pytest.mark.parametrize("s,N", [(2, 65), (3, 12), (1, 7)])
+def test_linearised_law_is_the_minimiser_of_14(rng, s, N):
+    for _ in range(3):
+        f, y_d = rng.normal(size=s), rng.normal(size=s)
+        G = 2 * np.eye(s) + 0.3 * rng.normal(size=(s, s))
+        A, C = rng.normal(size=(s, N)), rng.normal(size=(s, s, N))
+        B = rng.normal(size=(N, N))
+        P = 0.05 * B @ B.T / N
+        Q1 = np.diag(rng.uniform(0.5, 2, s))
+        Q2 = np.diag(rng.uniform(0.01, 0.5, s))
+        Q3 = -np.diag(rng.uniform(0, 1, s)) @ Q1
+        R = 0.01 * np.eye(s)
+        u = da.linearised_control_law(
+            f, G, A, C, P, y_d, np.diag(Q1), np.diag(Q2), np.diag(Q3)
+        )
+        args = (f, G, A, C, P, y_d, Q1, Q2, Q1 + Q3, R)
+        res = minimize(
+            linearised_cost,
+            np.zeros(s),
+            args=args,
+            method="BFGS",
+            options={"gtol": 1e-10},
+        )
+        np.testing.assert_allclose(u, res.x, rtol=1e-6, atol=1e-7)
+
+
+def test_linearised_and_unscented_laws_agree_for_tiny_spread(rng):
+    """With alpha -> 0 the UT of a smooth map is its linearisation."""
+    layout = da.NetworkLayout(2, 1, 0)
+    N = layout.n_weights
+    z, x = rng.uniform(-0.2, 0.2, N), rng.normal(size=2)
+    P = 1e-4 * np.eye(N)
+    w = da.UTWeights.create(N, 1e-3, 0.0)  # beta = 0: no kurtosis correction
+    Z, _ = da.sigma_points(z, P, w)
+    F, G = layout.evaluate(Z, x[None, :])
+    f, G0, A, C = layout.jacobians(z, x)
+    q = (np.ones(2), 0.01 * np.ones(2), np.zeros(2))
+    y_d = np.array([0.5, -0.5])
+    u_ut = da.ut_control_law(F, G, y_d, *q, w)
+    u_lin = da.linearised_control_law(f, G0, A, C, P, y_d, *q)
+    np.testing.assert_allclose(u_ut, u_lin, rtol=1e-4)

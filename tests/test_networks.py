@@ -91,3 +91,37 @@ def test_bad_sizes_raise():
         da.NetworkLayout(2, 1, 0, hidden_f=2.5)
     with pytest.raises(ValueError, match="'s' parameter"):
         da.NetworkLayout(0, 1, 0)
+
+
+@pytest.mark.parametrize(
+    "s,n,p,lf,lg", [(2, 1, 0, 6, 5), (1, 1, 0, 3, 2), (2, 2, 1, 4, 3)]
+)
+def test_jacobians_match_central_differences(rng, s, n, p, lf, lg):
+    layout = da.NetworkLayout(s, n, p, lf, lg)
+    N = layout.n_weights
+    z, x = rng.normal(size=N), rng.normal(size=layout.regressor.dim)
+    f, G, A, C = layout.jacobians(z, x)
+    f0, G0 = layout.evaluate(z, x)
+    np.testing.assert_array_equal(f, f0)
+    np.testing.assert_array_equal(G, G0)
+    h = 1e-6
+    A_fd, C_fd = np.empty_like(A), np.empty_like(C)
+    for i in range(N):
+        dz = np.zeros(N)
+        dz[i] = h
+        fp, Gp = layout.evaluate(z + dz, x)
+        fm, Gm = layout.evaluate(z - dz, x)
+        A_fd[:, i], C_fd[:, :, i] = (fp - fm) / (2 * h), (Gp - Gm) / (2 * h)
+    assert np.abs(A - A_fd).max() / np.abs(A).max() < 1e-6
+    assert np.abs(C - C_fd).max() / np.abs(C).max() < 1e-6
+    # block structure of Definition 3: f~ ignores r, G~ ignores q
+    assert not A[:, layout.n_q :].any() and not C[..., : layout.n_q].any()
+
+
+def test_jacobians_are_batched(rng):
+    layout = da.NetworkLayout(2, 1, 0)
+    Z, x = rng.normal(size=(3, layout.n_weights)), rng.normal(size=(3, 2))
+    out = layout.jacobians(Z, x)
+    for b in range(3):
+        for batched, single in zip(out, layout.jacobians(Z[b], x[b]), strict=True):
+            np.testing.assert_allclose(batched[b], single, rtol=1e-14)
