@@ -8,7 +8,8 @@ of Theorem 1 computes u_k.
 """
 
 from .affine import RegressorLayout, affine_output
-from .controller import DualIDCController, IDCCore, StepResult
+from .baselines import KnownModelController, KnownModelState
+from .controller import Diagnostics, DualIDCController, IDCCore, IDCState, StepResult
 from .estimators import (
     PredictiveEKF,
     PredictiveUKF,
@@ -57,7 +58,11 @@ __all__ = [
     "simulate",
     "tracking_cost",
     "AffinePlant",
+    "Diagnostics",
     "DualIDCController",
+    "IDCState",
+    "KnownModelController",
+    "KnownModelState",
     "IDCCore",
     "NetworkLayout",
     "PredictiveEKF",

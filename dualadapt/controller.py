@@ -42,7 +42,7 @@ from .idc import (
 )
 from .networks import NetworkLayout
 
-__all__ = ["DualIDCController", "IDCCore", "StepResult"]
+__all__ = ["Diagnostics", "DualIDCController", "IDCCore", "IDCState", "StepResult"]
 
 ESTIMATORS = ("ukf", "ekf")
 
@@ -78,6 +78,46 @@ class StepResult(NamedTuple):
     x: np.ndarray
     evaluation: tuple
     correction: Correction | None
+
+
+class IDCState(NamedTuple):
+    """Controller state between samples (batched), for :meth:`IDCCore.advance`.
+
+    Attributes
+    ----------
+    z, P : ndarray, shapes (..., N), (..., N, N)
+        z_{k|k-1}, P_{k|k-1}.
+    x_prev : ndarray, shape (..., s (n + p))
+        Regressor x_{k-1}.
+    u_prev : ndarray, shape (..., s)
+        Applied input u_{k-1}.
+    k : int
+        Samples taken so far.
+    evaluation : tuple or None
+        ``IDCCore.evaluate(z, P, x_prev)`` if known.
+    """
+
+    z: np.ndarray
+    P: np.ndarray
+    x_prev: np.ndarray
+    u_prev: np.ndarray
+    k: int
+    evaluation: tuple | None = None
+
+
+class Diagnostics(NamedTuple):
+    """Per-step quantities a simulation may record (None when not defined).
+
+    Attributes
+    ----------
+    trace_P : ndarray, shape (...) or None
+        tr P_{k+1|k}.
+    innovation : ndarray, shape (..., s) or None
+        i_k (None at k = 0).
+    """
+
+    trace_P: np.ndarray | None
+    innovation: np.ndarray | None
 
 
 @dataclass(frozen=True, eq=False)
@@ -191,6 +231,37 @@ class IDCCore:
         x = self.layout.regressor.shift(x_prev, y, u_prev)  # x_k
         evaluation = self.evaluate(z, P, x)
         return StepResult(self.law(evaluation, y_d), z, P, x, evaluation, info)
+
+    def initial_state(self, z0: np.ndarray, P0: np.ndarray) -> IDCState:
+        """State at k = 0 for weight estimates ``z0`` of shape (..., N)."""
+        batch = z0.shape[:-1]
+        s, dx = self.layout.s, self.layout.regressor.dim
+        P = np.broadcast_to(P0, (*batch, *P0.shape)).copy()
+        return IDCState(z0.copy(), P, np.zeros((*batch, dx)), np.zeros((*batch, s)), 0)
+
+    def advance(self, state: IDCState, y, y_d):
+        """One sample: :meth:`step` on an :class:`IDCState`.
+
+        Returns
+        -------
+        u : ndarray, shape (..., s)
+        state : IDCState
+        diagnostics : Diagnostics
+        """
+        res = self.step(
+            state.z,
+            state.P,
+            state.x_prev,
+            state.u_prev,
+            y,
+            y_d,
+            correct=state.k >= 1,
+            evaluation=state.evaluation,
+        )
+        new = IDCState(res.z, res.P, res.x, res.u, state.k + 1, res.evaluation)
+        innovation = None if res.correction is None else res.correction.innovation
+        trace_P = np.trace(res.P, axis1=-2, axis2=-1)
+        return res.u, new, Diagnostics(trace_P, innovation)
 
 
 class DualIDCController(ct.NonlinearIOSystem):
@@ -383,7 +454,30 @@ class DualIDCController(ct.NonlinearIOSystem):
         return self.pack(z0, self.P0, np.zeros(dx), np.zeros(s), 0)
 
     # -- I/O system callbacks ---------------------------------------------
-    def _advance(self, state, inputs) -> StepResult:
+    @property
+    def policy(self) -> IDCCore:
+        """The batched step the native simulation runs."""
+        return self.core
+
+    def initial_policy_state(self, z0: np.ndarray, batch_shape=None) -> IDCState:
+        """Batched :class:`IDCState` at k = 0 for z0 of shape (..., N).
+
+        ``batch_shape`` is implied by ``z0`` and accepted for the common
+        controller interface of ``run_closed_loop``.
+        """
+        z0 = np.asarray(z0, dtype=float)
+        N = self.layout.n_weights
+        if z0.shape[-1:] != (N,) or (
+            batch_shape is not None and z0.shape[:-1] != tuple(batch_shape)
+        ):
+            raise ValueError(
+                "Incompatible dimensions of the 'z0' parameter of "
+                f"DualIDCController; expected {(*(batch_shape or ()), N)} "
+                f"but found {z0.shape}."
+            )
+        return self.core.initial_state(z0, self.P0)
+
+    def _advance(self, state, inputs):
         state = np.ascontiguousarray(state, dtype=float)
         inputs = np.ascontiguousarray(inputs, dtype=float)
         key = state.tobytes() + inputs.tobytes()
@@ -392,28 +486,23 @@ class DualIDCController(ct.NonlinearIOSystem):
             return result
         s = self.layout.s
         z, P, x_prev, u_prev, k = self.unpack(state)
-        result = self.core.step(
-            z,
-            P,
-            x_prev,
-            u_prev,
+        evaluation = self._evaluations.get(state.tobytes())
+        result = self.core.advance(
+            IDCState(z, P, x_prev, u_prev, int(k), evaluation),
             inputs[:s],
             inputs[s : 2 * s],
-            correct=k >= 1,
-            evaluation=self._evaluations.get(state.tobytes()),
         )
         self.n_evaluations += 1
         _remember(self._steps, key, result)
         return result
 
     def _output(self, t, state, inputs, params):
-        return self._advance(state, inputs).u
+        return self._advance(state, inputs)[0]
 
     def _update(self, t, state, inputs, params):
-        result = self._advance(state, inputs)
-        k = self.unpack(state)[4]
-        new_state = self.pack(result.z, result.P, result.x, result.u, k + 1)
-        _remember(self._evaluations, new_state.tobytes(), result.evaluation)
+        _, new, _ = self._advance(state, inputs)
+        new_state = self.pack(new.z, new.P, new.x_prev, new.u_prev, new.k)
+        _remember(self._evaluations, new_state.tobytes(), new.evaluation)
         self.n_updates += 1
         return new_state
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from .controller import INITIAL_WEIGHT_BOUND, DualIDCController
+from .controller import INITIAL_WEIGHT_BOUND
 from .plants import AffinePlant
 from .scenarios import PAPER, Scenario
 
@@ -112,25 +112,21 @@ def draw_trial_inputs(seed, n_weights: int, s: int, n_steps: int, noise_var: flo
 
 
 def run_closed_loop(
-    plant: AffinePlant,
-    controller: DualIDCController,
-    y_d: np.ndarray,
-    noise: np.ndarray,
-    z0: np.ndarray,
-    x0: np.ndarray | None = None,
+    plant: AffinePlant, controller, y_d, noise, z0=None, x0=None
 ) -> Trial:
     """Simulate plant and controller natively.
 
     Parameters
     ----------
     plant : AffinePlant
-    controller : DualIDCController
+    controller : DualIDCController or another controller with ``policy``
+        and ``initial_policy_state(z0)`` (see ``dualadapt.baselines``).
     y_d : ndarray, shape (s, T + 1)
         Reference y_d,0 ... y_d,T (the controller sees one sample ahead).
     noise : ndarray, shape (..., s, T)
         Column k is e_{k+1}.
-    z0 : ndarray, shape (..., N)
-        Initial weight estimates.
+    z0 : ndarray, shape (..., N), optional
+        Initial weight estimates (for learning controllers).
     x0 : ndarray, shape (..., s (n + p)), optional
         Initial plant regressor (default zeros: y_0 = 0).
 
@@ -138,7 +134,6 @@ def run_closed_loop(
     -------
     Trial
     """
-    core = controller.core
     s, n_steps = noise.shape[-2], noise.shape[-1]
     batch = noise.shape[:-2]
     if y_d.shape != (s, n_steps + 1):
@@ -147,33 +142,21 @@ def run_closed_loop(
             f"expected {(s, n_steps + 1)} but found {y_d.shape}."
         )
     x = np.zeros((*batch, plant.regressor.dim)) if x0 is None else np.array(x0, float)
-    z = np.array(z0, dtype=float)
-    P = np.broadcast_to(controller.P0, (*batch, *controller.P0.shape)).copy()
-    x_prev = np.zeros((*batch, core.layout.regressor.dim))
-    u_prev = np.zeros((*batch, s))
+    policy = controller.policy
+    state = controller.initial_policy_state(z0=z0, batch_shape=batch)
     ys = np.empty((*batch, s, n_steps))
     us = np.empty_like(ys)
     innovation = np.full_like(ys, np.nan)
-    trace_P = np.empty((*batch, n_steps))
-    evaluation = None
+    trace_P = np.full((*batch, n_steps), np.nan)
     for k in range(n_steps):
         y = plant.regressor.latest_output(x)
-        res = core.step(
-            z,
-            P,
-            x_prev,
-            u_prev,
-            y,
-            y_d[:, k + 1],
-            correct=k >= 1,
-            evaluation=evaluation,
-        )
-        x = plant.step(x, res.u, noise[..., k])  # y_{k+1} by (1)
-        ys[..., k], us[..., k] = y, res.u
-        trace_P[..., k] = np.trace(res.P, axis1=-2, axis2=-1)
-        if res.correction is not None:
-            innovation[..., k] = res.correction.innovation
-        z, P, x_prev, u_prev, evaluation = res.z, res.P, res.x, res.u, res.evaluation
+        u, state, diag = policy.advance(state, y, y_d[:, k + 1])
+        x = plant.step(x, u, noise[..., k])  # y_{k+1} by (1)
+        ys[..., k], us[..., k] = y, u
+        if diag.trace_P is not None:
+            trace_P[..., k] = diag.trace_P
+        if diag.innovation is not None:
+            innovation[..., k] = diag.innovation
     t = controller.dt * np.arange(n_steps)
     ref = y_d[:, :n_steps]
     return Trial(t, ys, us, ref, tracking_cost(ref, ys), trace_P, innovation)
