@@ -8,7 +8,12 @@ of Theorem 1 computes u_k.
 """
 
 from .affine import RegressorLayout, affine_output
-from .baselines import KnownModelController, KnownModelState
+from .baselines import (
+    KnownModelController,
+    KnownModelState,
+    RLSCEController,
+    RLSFilter,
+)
 from .controller import Diagnostics, DualIDCController, IDCCore, IDCState, StepResult
 from .estimators import (
     PredictiveEKF,
@@ -63,6 +68,8 @@ __all__ = [
     "IDCState",
     "KnownModelController",
     "KnownModelState",
+    "RLSCEController",
+    "RLSFilter",
     "IDCCore",
     "NetworkLayout",
     "PredictiveEKF",

@@ -31,7 +31,7 @@ from .estimators import (
     UTWeights,
     ekf_correct,
     measurement_jacobian,
-    sigma_points,
+    sigma_factor,
     ut_correct,
 )
 from .idc import (
@@ -167,8 +167,9 @@ class IDCCore:
         """
         if self.estimator == "ekf":
             return (P, *self.layout.jacobians(z, x))
-        Z, L = sigma_points(z, P, self.weights)
-        F, G = self.layout.evaluate(Z, x[..., None, :])  # Sec. III-A propagation
+        L, U = sigma_factor(P)  # the step's one Cholesky
+        # F, G at the sigma points z, z +- gamma L[:, i] (Sec. III-A propagation)
+        F, G = self.layout.evaluate_spread(z, U, x, scale=self.weights.gamma)
         return L, F, G
 
     def correct(self, z, P, evaluation, u_prev, y):

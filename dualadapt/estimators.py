@@ -43,6 +43,7 @@ __all__ = [
     "PredictiveUKF",
     "ekf_correct",
     "measurement_jacobian",
+    "sigma_factor",
     "sigma_points",
     "ut_mean",
     "ut_cross",
@@ -133,6 +134,30 @@ class UTWeights:
         return Wc
 
 
+def sigma_factor(P: np.ndarray):
+    """The matrix square root of Section III-A: lower Cholesky factor of P.
+
+    Parameters
+    ----------
+    P : ndarray, shape (..., N, N)
+
+    Returns
+    -------
+    L : ndarray, shape (..., N, N)
+        Lower triangular, P = L L'.
+    U : ndarray, shape (..., N, N)
+        L' (C-contiguous): row i is the sigma-point direction L[:, i], so
+        the sigma points are z and z +- gamma U[i].
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If P is not positive definite.
+    """
+    L = np.linalg.cholesky(P)
+    return L, np.ascontiguousarray(np.swapaxes(L, -1, -2))
+
+
 def sigma_points(z: np.ndarray, P: np.ndarray, weights: UTWeights):
     """Sigma points Z of Section III-A from the lower Cholesky factor of P.
 
@@ -157,8 +182,8 @@ def sigma_points(z: np.ndarray, P: np.ndarray, weights: UTWeights):
     numpy.linalg.LinAlgError
         If P is not positive definite.
     """
-    L = np.linalg.cholesky(P)  # sqrt(P), lower triangular
-    spread = weights.gamma * np.swapaxes(L, -1, -2)  # row i = gamma L[:, i]
+    L, U = sigma_factor(P)
+    spread = weights.gamma * U  # row i = gamma L[:, i]
     zc = z[..., None, :]
     return np.concatenate([zc, zc + spread, zc - spread], axis=-2), L
 
@@ -391,8 +416,9 @@ class PredictiveUKF(UnscentedKalmanFilter):
             raise parameter_error(
                 "layout", "PredictiveUKF", "be given to use propagate()", None
             )
-        self.sigma_F, self.sigma_G = self.layout.evaluate(
-            self.sigmas_f, np.asarray(regressor, float)[None, :]
+        U = np.ascontiguousarray(self.chol.T)
+        self.sigma_F, self.sigma_G = self.layout.evaluate_spread(
+            self.x, U, np.asarray(regressor, float), scale=self.weights.gamma
         )
         return self.sigma_F, self.sigma_G
 

@@ -17,12 +17,23 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import expit
-
 from ._validation import check_positive_int
 from .affine import RegressorLayout
 
-__all__ = ["NetworkLayout"]
+__all__ = ["NetworkLayout", "sigmoid"]
+
+
+def sigmoid(a: np.ndarray) -> np.ndarray:
+    """The logistic 1 / (1 + exp(-a)) of Definition 2, as 0.5 + 0.5 tanh(a/2).
+
+    The tanh form is the same function, cannot overflow, and is faster
+    than ``scipy.special.expit`` on small arrays.
+    """
+    t = np.multiply(a, 0.5)
+    np.tanh(t, out=t)
+    t *= 0.5
+    t += 0.5
+    return t
 
 
 @dataclass(frozen=True)
@@ -132,8 +143,8 @@ class NetworkLayout:
         """
         _, a, _, b = self.split(z)
         xt = self.augment(x)[..., :, None]
-        phi_f = expit((a @ xt)[..., 0])  # phi_f(i) = 1 / (1 + exp(-s_i' x~))
-        phi_g = expit((b @ xt)[..., 0])  # phi_G(i) = 1 / (1 + exp(-t_i' x~))
+        phi_f = sigmoid((a @ xt)[..., 0])  # phi_f(i) = 1 / (1 + exp(-s_i' x~))
+        phi_g = sigmoid((b @ xt)[..., 0])  # phi_G(i) = 1 / (1 + exp(-t_i' x~))
         return phi_f, phi_g
 
     def evaluate(self, z: np.ndarray, x: np.ndarray):
@@ -155,6 +166,61 @@ class NetworkLayout:
             G~ of (3): G~_ij = phi_G' v_{i,j}.
         """
         return self._forward(z, x)[:2]
+
+    def evaluate_spread(self, z: np.ndarray, D: np.ndarray, x: np.ndarray, scale=1.0):
+        """f~ and G~ at z and at z +- scale D_i for every row D_i of D.
+
+        This is :meth:`evaluate` at the 2M + 1 points [z; z + scale D; z -
+        scale D] (the sigma points of Section III-A when D is the transposed
+        Cholesky factor and scale = gamma), computed without forming them:
+        the hidden pre-activations are linear in the weights, so only the
+        M deviations of the pre-activations and output weights are
+        evaluated. That reads D once instead of writing and reading a
+        (2M + 1, N) array, which is most of the cost of a UKF step.
+
+        Parameters
+        ----------
+        z : ndarray, shape (..., N)
+        D : ndarray, shape (..., M, N)
+        x : ndarray, shape (..., s (n + p))
+            Regressor, broadcast against the batch dimensions of ``z``.
+        scale : float
+
+        Returns
+        -------
+        F : ndarray, shape (..., 2M + 1, s)
+        G : ndarray, shape (..., 2M + 1, s, s)
+            Point 0 is z, points 1..M are z + scale D_i, points M+1..2M are
+            z - scale D_i.
+        """
+        s, lf, lg, la = self.s, self.hidden_f, self.hidden_g, self.n_inputs
+        xt = self.augment(x)[..., :, None]  # (..., L_a, 1)
+        m = D.shape[-2]
+        batch = D.shape[:-2]
+        i0, i1 = s * lf, s * lf + lf * la
+        i2 = i1 + s * s * lg
+
+        def layer(out_w, hid, out_dev, hid_dev, n_out, n_hid):
+            # pre-activations at z + c D_i are hid' x~ + c hid_dev,i' x~,
+            # one matmul for all rows (Definition 2)
+            pre0 = (hid @ xt)[..., None, :, 0]  # (..., 1, L)
+            hid_dev = np.ascontiguousarray(hid_dev).reshape(*batch, m * n_hid, la)
+            pre_dev = scale * (hid_dev @ xt).reshape(*batch, m, n_hid)
+            phi = sigmoid(np.concatenate([pre0, pre0 + pre_dev, pre0 - pre_dev], -2))
+            # outputs (2), (3) at z + c D_i: (w + c w_dev,i) phi_i
+            out = phi @ np.swapaxes(out_w, -1, -2)  # (..., 2M + 1, n_out)
+            phi_pm = np.stack([phi[..., 1 : m + 1, :], phi[..., m + 1 :, :]], -1)
+            out_dev = out_dev.reshape(*batch, m, n_out, n_hid)
+            dev = scale * (out_dev @ phi_pm)  # (..., M, n_out, 2)
+            out[..., 1 : m + 1, :] += dev[..., 0]
+            out[..., m + 1 :, :] -= dev[..., 1]
+            return out
+
+        w, a, v, b = self.split(z)
+        F = layer(w, a, D[..., :i0], D[..., i0:i1], s, lf)
+        v = v.reshape(*v.shape[:-3], s * s, lg)
+        G = layer(v, b, D[..., i1:i2], D[..., i2:], s * s, lg)
+        return F, G.reshape(*G.shape[:-1], s, s)
 
     def _forward(self, z, x):
         """f~ (2), G~ (3) and the intermediate terms the Jacobians reuse."""

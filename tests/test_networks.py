@@ -125,3 +125,18 @@ def test_jacobians_are_batched(rng):
     for b in range(3):
         for batched, single in zip(out, layout.jacobians(Z[b], x[b]), strict=True):
             np.testing.assert_allclose(batched[b], single, rtol=1e-14)
+
+
+def test_spread_evaluation_equals_explicit_sigma_points(rng):
+    layout = da.NetworkLayout(2, 2, 1, 4, 3)
+    N = layout.n_weights
+    w = da.UTWeights.create(N)
+    z = rng.uniform(-0.5, 0.5, (3, N))
+    B = rng.normal(size=(3, N, N))
+    P = B @ np.swapaxes(B, 1, 2) / N + 0.1 * np.eye(N)
+    x = rng.normal(size=(3, layout.regressor.dim))
+    Z, L = da.sigma_points(z, P, w)
+    F, G = layout.evaluate(Z, x[:, None, :])
+    F2, G2 = layout.evaluate_spread(z, np.swapaxes(L, 1, 2), x, scale=w.gamma)
+    np.testing.assert_allclose(F2, F, rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(G2, G, rtol=1e-12, atol=1e-13)

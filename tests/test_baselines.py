@@ -1,0 +1,278 @@
+import control as ct
+import filterpy.kalman as fk
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+import dualadapt as da
+from dualadapt.baselines import arx_regressor, rls_ce_law, rls_correct
+
+from .conftest import random_spd
+
+# -- KnownModelController ---------------------------------------------------
+
+
+def section_iv_f_G(y):
+    """f and G of the Section IV plant, written out again (x_k = y_k)."""
+    a, b = y
+    f = np.array([np.sin(a) * np.cos(b), np.cos(a + b)])
+    G = np.array(
+        [[2.0 + np.sin(a), np.cos(b)], [-np.cos(2.0 * a + b), 1.0 + np.sin(b) ** 2]]
+    )
+    return f, G
+
+
+def test_known_model_law_is_the_ce_minimiser_with_true_f_and_G(rng):
+    q1, q2 = np.array([1.0, 2.0]), np.array([0.01, 0.05])
+    ctrl = da.KnownModelController(da.paper_plant(), Q1=np.diag(q1), Q2=np.diag(q2))
+    for _ in range(5):
+        y, r = rng.uniform(-1.5, 1.5, 2), rng.uniform(-1, 1, 2)
+        state = np.concatenate([rng.normal(size=2), rng.normal(size=2)])
+        u = ctrl.output(0.0, state, np.concatenate([y, r]))
+        f, G = section_iv_f_G(y)  # x_k = y_k for n = 1, p = 0
+        # stationary point of (f + G u - r)' Q1 (.) + u' Q2 u
+        Q1, Q2 = np.diag(q1), np.diag(q2)
+        expected = np.linalg.solve(G.T @ Q1 @ G + Q2, G.T @ Q1 @ (r - f))
+        np.testing.assert_allclose(u, expected, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            u, da.idc_solve(f, G, r, q1, q2), rtol=1e-12, atol=1e-12
+        )
+
+
+def test_known_model_clips_to_u_max():
+    ctrl = da.KnownModelController(da.paper_plant(), u_max=0.5)
+    y, r = np.zeros(2), np.array([3.0, -3.0])
+    u = ctrl.output(0.0, np.zeros(4), np.concatenate([y, r]))
+    f, G = section_iv_f_G(y)
+    free = np.linalg.solve(G.T @ G + 0.01 * np.eye(2), G.T @ (r - f))
+    assert np.max(np.abs(free)) > 0.5  # the bound is active
+    np.testing.assert_allclose(u, np.clip(free, -0.5, 0.5), rtol=1e-12)
+
+
+# -- RLS estimator ----------------------------------------------------------
+
+
+def regularised_lstsq(Phi, Y, theta0, p0, r):
+    """argmin sum_k ||y_k - Theta' phi_k||^2 / r + ||theta - theta0||^2 / p0.
+
+    The exact posterior mean of RLS with P0 = p0 I, R = r I and no random
+    walk, computed as one stacked least-squares problem per output.
+    """
+    s, d = Y.shape[1], Phi.shape[1]
+    A = np.vstack([Phi / np.sqrt(r), np.eye(d) / np.sqrt(p0)])
+    cols = []
+    for i in range(s):
+        b = np.concatenate([Y[:, i] / np.sqrt(r), theta0[i * d : (i + 1) * d] / np.sqrt(p0)])
+        cols.append(np.linalg.lstsq(A, b, rcond=None)[0])
+    return np.concatenate(cols)
+
+
+def test_rls_equals_batch_least_squares(rng):
+    s, d, K = 2, 5, 40
+    theta0 = rng.normal(size=s * d)
+    p0, r = 3.0, 0.05
+    rls = da.RLSFilter(
+        s, d, x=theta0, P=p0 * np.eye(s * d), R=r * np.eye(s), Q=np.zeros((s * d,) * 2)
+    )
+    Phi = np.column_stack([rng.normal(size=(K, d - 1)), np.ones(K)])
+    Y = Phi @ rng.normal(size=(d, s)) + 0.2 * rng.normal(size=(K, s))
+    for k in range(K):
+        rls.update(Y[k], phi=Phi[k])
+        if k in (3, 12, K - 1):  # under- and over-determined stages
+            expected = regularised_lstsq(Phi[: k + 1], Y[: k + 1], theta0, p0, r)
+            np.testing.assert_allclose(rls.x, expected, rtol=1e-9, atol=1e-9)
+    # an almost flat prior: ordinary least squares
+    flat = da.RLSFilter(
+        s, d, x=theta0, P=1e8 * np.eye(s * d), R=np.eye(s), Q=np.zeros((s * d,) * 2)
+    )
+    for k in range(K):
+        flat.update(Y[k], phi=Phi[k])
+    ols = np.linalg.lstsq(Phi, Y, rcond=None)[0]  # Theta, shape (d, s)
+    np.testing.assert_allclose(flat.x, ols.T.reshape(-1), rtol=1e-5, atol=1e-6)
+
+
+def test_rls_filter_matches_filterpy_update_then_predict(rng):
+    """RLSFilter.update == filterpy's stock update() then predict() (F = I)."""
+    s, d = 2, 4
+    n = s * d
+    theta0, P0 = rng.normal(size=n), random_spd(rng, n)
+    R, Q = random_spd(rng, s, 0.1), random_spd(rng, n, 1e-3)
+    ours = da.RLSFilter(s, d, x=theta0, P=P0, R=R, Q=Q)
+    ref = fk.KalmanFilter(dim_x=n, dim_z=s)
+    ref.x, ref.P, ref.R, ref.Q, ref.F = theta0.copy(), P0.copy(), R, Q, np.eye(n)
+    assert isinstance(ours, fk.KalmanFilter)
+    for _ in range(6):
+        phi, y = rng.normal(size=d), rng.normal(size=s)
+        ours.update(y, phi=phi)
+        ref.H = np.kron(np.eye(s), phi[None, :])
+        ref.update(y)
+        ref.predict()
+        np.testing.assert_allclose(ours.x, ref.x, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(ours.P, ref.P, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(ours.y, y - ref.H @ ours.x_prior, atol=1e-12)
+
+
+def test_rls_correct_is_batched(rng):
+    s, d, B = 2, 5, 4
+    n = s * d
+    theta = rng.normal(size=(B, n))
+    P = np.stack([random_spd(rng, n) for _ in range(B)])
+    phi, y = rng.normal(size=(B, d)), rng.normal(size=(B, s))
+    R, Q = 0.01 * np.eye(s), 1e-3 * np.eye(n)
+    th_b, P_b, info = rls_correct(theta, P, phi, y, R, Q)
+    for b in range(B):
+        th, Pn, inf = rls_correct(theta[b], P[b], phi[b], y[b], R, Q)
+        np.testing.assert_allclose(th_b[b], th, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(P_b[b], Pn, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(info.innovation[b], inf.innovation, atol=1e-13)
+
+
+# -- the CE law -------------------------------------------------------------
+
+
+@pytest.mark.parametrize("s,n,p", [(2, 1, 0), (1, 2, 1), (3, 2, 2)])
+def test_ce_law_is_the_numeric_minimiser(rng, s, n, p):
+    dx = s * (n + p)
+    d = dx + s + 1
+    q1, q2 = rng.uniform(0.5, 2.0, s), rng.uniform(0.01, 0.2, s)
+    for _ in range(3):
+        Theta = rng.normal(size=(d, s))  # y_hat = Theta' [x; u; 1]
+        theta = Theta.T.reshape(-1)
+        x, y_d = rng.normal(size=dx), rng.normal(size=s)
+
+        def cost(u, Theta=Theta, x=x, y_d=y_d):
+            e = Theta.T @ np.concatenate([x, u, [1.0]]) - y_d
+            return e @ (q1 * e) + u @ (q2 * u)
+
+        best = minimize(cost, np.zeros(s), method="BFGS", options={"gtol": 1e-11})
+        u = rls_ce_law(theta, x, y_d, q1, q2)
+        np.testing.assert_allclose(u, best.x, rtol=1e-6, atol=1e-6)
+        assert cost(u) <= best.fun + 1e-12
+
+
+# -- the controller as an I/O system and natively ---------------------------
+
+
+def paper_inputs(seed, n_steps=126, batch=None):
+    sc = da.PAPER.with_(n_steps=n_steps)
+    seeds = [seed] if batch is None else np.random.SeedSequence(seed).spawn(batch)
+    noise = [da.draw_trial_inputs(q, 65, 2, n_steps, sc.noise_var)[1] for q in seeds]
+    noise = noise[0] if batch is None else np.stack(noise)
+    return sc, noise
+
+
+def test_python_control_loop_equals_native():
+    sc, noise = paper_inputs(seed=3)
+    plant, y_d = da.paper_plant(), sc.reference()
+    ctrl = da.RLSCEController(2, u_max=4.0)
+    loop = da.closed_loop(plant, ctrl)
+    x0 = np.concatenate([np.zeros(2), ctrl.initial_state()])
+    T = sc.dt * np.arange(sc.n_steps)
+    resp = ct.input_output_response(loop, T, np.vstack([y_d[:, 1:], noise]), x0)
+    native = da.run_closed_loop(plant, da.RLSCEController(2, u_max=4.0), y_d, noise)
+    np.testing.assert_allclose(resp.outputs[:2], native.y, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(resp.outputs[2:], native.u, rtol=0, atol=1e-9)
+    # memoised: one estimator step per sample although outputs are re-evaluated
+    assert ctrl.n_evaluations == sc.n_steps
+    # the final parameter state of the I/O system is the native estimate
+    theta_end = ctrl.unpack(resp.states[2:, -1]).theta
+    assert np.all(np.isfinite(theta_end)) and ctrl.nstates == 115
+
+
+def test_batched_equals_single_trial():
+    sc, noise = paper_inputs(seed=11, batch=3)
+    plant, y_d = da.paper_plant(), sc.reference()
+    ctrl = da.RLSCEController(2, u_max=4.0)
+    batch = da.run_closed_loop(plant, ctrl, y_d, noise)
+    assert batch.y.shape == (3, 2, sc.n_steps) and batch.cost.shape == (3,)
+    for b in range(3):
+        one = da.run_closed_loop(plant, ctrl, y_d, noise[b])
+        np.testing.assert_allclose(batch.y[b], one.y, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(batch.u[b], one.u, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(batch.trace_P[b], one.trace_P, rtol=1e-12)
+        assert np.isnan(one.innovation[:, 0]).all()  # no correction at k = 0
+        assert np.isfinite(one.innovation[:, 1:]).all()
+    # z0 (network weights of the neural controllers) only fixes the batch
+    z0 = np.zeros((3, 65))
+    again = da.run_closed_loop(plant, ctrl, y_d, noise, z0)
+    np.testing.assert_array_equal(again.y, batch.y)
+
+
+def test_innovation_is_the_one_step_prediction_error():
+    sc, noise = paper_inputs(seed=5, n_steps=30)
+    ctrl = da.RLSCEController(2)
+    pol = ctrl.policy
+    state = ctrl.initial_policy_state()
+    plant, y_d, x = da.paper_plant(), sc.reference(), np.zeros(2)
+    for k in range(30):
+        y = x.copy()
+        theta_prior, x_prev, u_prev = state.theta, state.x_prev, state.u_prev
+        u, state, diag = pol.advance(state, y, y_d[:, k + 1])
+        if k >= 1:
+            Theta = theta_prior.reshape(2, -1).T  # (d, s)
+            y_hat = Theta.T @ np.concatenate([x_prev, u_prev, [1.0]])
+            np.testing.assert_allclose(diag.innovation, y - y_hat, atol=1e-12)
+        x = plant.step(x, u, noise[:, k])
+
+
+def test_tracks_the_paper_plant():
+    """Measured (seed 0, 20 trials, u_max = 4): RLS-CE median C about 11,
+    HCE-UKF about 80, known model 0.38."""
+    sc, noise = paper_inputs(seed=0, batch=20)
+    plant, y_d = da.paper_plant(), sc.reference()
+    rls = da.run_closed_loop(plant, da.RLSCEController(2, u_max=4.0), y_d, noise)
+    known = da.run_closed_loop(plant, da.KnownModelController(plant, u_max=4.0), y_d, noise)
+    assert np.all(np.isfinite(rls.cost))
+    assert 2.0 < np.median(rls.cost) < 20.0
+    assert np.all(known.cost < rls.cost)  # the lower bound holds trial by trial
+    # after the first second the model has been learnt: small error
+    late = sc.dt * np.arange(sc.n_steps) >= 1.0
+    err = rls.y[..., late] - rls.y_d[..., late]
+    assert np.sqrt(np.mean(err**2)) < 0.1
+
+
+# -- parameter checks -------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"Q1": np.array([[1.0, 0.1], [0.1, 1.0]])}, "'Q1' parameter of RLSCEController must be a diagonal"),
+        ({"Q2": -np.eye(2)}, "'Q2' parameter of RLSCEController must be diagonal with real positive"),
+        ({"P0": np.eye(3)}, r"'P0' parameter of RLSCEController; expected \(10, 10\) but found \(3, 3\)"),
+        ({"P0": -np.eye(10)}, "'P0' parameter of RLSCEController must be symmetric positive definite"),
+        ({"Q_theta": -np.eye(10)}, "'Q_theta' parameter of RLSCEController must be symmetric positive semidefinite"),
+        ({"R": np.zeros((2, 2))}, "'R' parameter of RLSCEController must be symmetric positive definite"),
+        ({"theta0": np.zeros(9)}, r"'theta0' parameter of RLSCEController; expected \(10,\) but found \(9,\)"),
+        ({"u_max": -1.0}, "'u_max' parameter of RLSCEController must be a real number > 0"),
+        ({"dt": 0.0}, "'dt' parameter of RLSCEController must be a real number > 0"),
+        ({"p": 2}, "'p' parameter of RegressorLayout must satisfy 0 <= p <= n = 1"),
+    ],
+)
+def test_bad_parameters_raise_value_error_naming_them(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        da.RLSCEController(2, **kwargs)
+
+
+def test_rls_filter_checks_its_arguments():
+    rls = da.RLSFilter(1, 2, x=np.zeros(2), P=np.eye(2), R=np.eye(1), Q=np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="'phi' parameter of RLSFilter.update must be given"):
+        rls.update(np.array([1.0]))
+    with pytest.raises(ValueError, match=r"'phi' parameter of RLSFilter.update; expected \(2,\)"):
+        rls.update(np.array([1.0]), phi=np.ones(3))
+
+
+def test_estimator_object_runs_the_controller_equations(rng):
+    """The filterpy object and the policy give the same estimate."""
+    ctrl = da.RLSCEController(2, n=1, p=1)
+    rls = ctrl.estimator()
+    state = ctrl.initial_policy_state()
+    for _ in range(5):
+        y, r = rng.normal(size=2), rng.normal(size=2)
+        phi = arx_regressor(state.x_prev, state.u_prev)
+        k = state.k
+        _, state, _ = ctrl.policy.advance(state, y, r)
+        if k >= 1:
+            rls.update(y, phi=phi)
+        np.testing.assert_allclose(state.theta, rls.x, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(state.P, rls.P, rtol=1e-13, atol=1e-13)
