@@ -507,12 +507,14 @@ class RLSCEController(ct.NonlinearIOSystem):
     Steps are memoised per (state, input), so the estimator update runs
     once per step inside ``ct.interconnect``.
 
-    The defaults were chosen on the paper scenario (u_max = 4, 200 trials,
-    common random numbers). Median / mean C: P0 = I with Q_theta = 0,
-    1e-4 I, 1e-2 I, 1e-1 I gives about 24 / 79, 17 / 52, 11 / 11.5,
-    9.8 / 10.2; P0 = 100 I (a vague prior) gives 31 / 115 at Q_theta = 0
-    and 17 / 67 at 1e-2 I: early estimates from few samples are wild and
-    the CE law trusts them.
+    The defaults were chosen on the paper scenario (u_max = 4, 200 trials
+    from ``SeedSequence(1)``, common random numbers). Median / mean C with
+    P0 = I and Q_theta = 0, 1e-4 I, 1e-2 I, 1e-1 I: 21.2 / 72.6,
+    13.8 / 47.3, 10.9 / 11.5, 9.8 / 10.2; with P0 = 100 I (a vague prior):
+    24.5 / 86.4, 14.6 / 68.6, 13.9 / 61.7, 13.3 / 42.2, since early
+    estimates from few samples are wild and the CE law trusts them. The
+    UKF controller on the same trials: HCE 71.9 / 126.7, cautious
+    15.3 / 17.8, dual 10.1 / 12.4.
 
     Examples
     --------
@@ -567,6 +569,7 @@ class RLSCEController(ct.NonlinearIOSystem):
             self.regressor, q1, q2, R, Q_theta, P0, theta0, u_max
         )
         self._steps: OrderedDict = OrderedDict()
+        self.n_updates = 0  # committed steps (state updates)
         self.n_evaluations = 0  # distinct (state, input) steps computed
         states = (
             [f"theta[{i}]" for i in range(nd)]
@@ -646,6 +649,7 @@ class RLSCEController(ct.NonlinearIOSystem):
 
     def _update(self, t, state, inputs, params):
         _, new, _ = self._advance(state, inputs)
+        self.n_updates += 1
         return self.pack(new.theta, new.P, new.x_prev, new.u_prev, new.k)
 
 

@@ -62,7 +62,9 @@ def regularised_lstsq(Phi, Y, theta0, p0, r):
     A = np.vstack([Phi / np.sqrt(r), np.eye(d) / np.sqrt(p0)])
     cols = []
     for i in range(s):
-        b = np.concatenate([Y[:, i] / np.sqrt(r), theta0[i * d : (i + 1) * d] / np.sqrt(p0)])
+        b = np.concatenate(
+            [Y[:, i] / np.sqrt(r), theta0[i * d : (i + 1) * d] / np.sqrt(p0)]
+        )
         cols.append(np.linalg.lstsq(A, b, rcond=None)[0])
     return np.concatenate(cols)
 
@@ -103,13 +105,14 @@ def test_rls_filter_matches_filterpy_update_then_predict(rng):
     assert isinstance(ours, fk.KalmanFilter)
     for _ in range(6):
         phi, y = rng.normal(size=d), rng.normal(size=s)
+        prior = ours.x.copy()
         ours.update(y, phi=phi)
         ref.H = np.kron(np.eye(s), phi[None, :])
         ref.update(y)
         ref.predict()
         np.testing.assert_allclose(ours.x, ref.x, rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(ours.P, ref.P, rtol=1e-10, atol=1e-12)
-        np.testing.assert_allclose(ours.y, y - ref.H @ ours.x_prior, atol=1e-12)
+        np.testing.assert_allclose(ours.y, y - ref.H @ prior, atol=1e-12)
 
 
 def test_rls_correct_is_batched(rng):
@@ -144,7 +147,9 @@ def test_ce_law_is_the_numeric_minimiser(rng, s, n, p):
             e = Theta.T @ np.concatenate([x, u, [1.0]]) - y_d
             return e @ (q1 * e) + u @ (q2 * u)
 
-        best = minimize(cost, np.zeros(s), method="BFGS", options={"gtol": 1e-11})
+        best = minimize(
+            cost, np.zeros(s), method="Powell", options={"xtol": 1e-12, "ftol": 1e-15}
+        )
         u = rls_ce_law(theta, x, y_d, q1, q2)
         np.testing.assert_allclose(u, best.x, rtol=1e-6, atol=1e-6)
         assert cost(u) <= best.fun + 1e-12
@@ -165,6 +170,13 @@ def test_python_control_loop_equals_native():
     sc, noise = paper_inputs(seed=3)
     plant, y_d = da.paper_plant(), sc.reference()
     ctrl = da.RLSCEController(2, u_max=4.0)
+    seen, advance = [], ctrl.policy.advance
+
+    def counting_advance(state, y, y_d):
+        seen.append(ctrl.pack(*state).tobytes() + y.tobytes() + y_d.tobytes())
+        return advance(state, y, y_d)
+
+    object.__setattr__(ctrl.policy, "advance", counting_advance)
     loop = da.closed_loop(plant, ctrl)
     x0 = np.concatenate([np.zeros(2), ctrl.initial_state()])
     T = sc.dt * np.arange(sc.n_steps)
@@ -172,8 +184,12 @@ def test_python_control_loop_equals_native():
     native = da.run_closed_loop(plant, da.RLSCEController(2, u_max=4.0), y_d, noise)
     np.testing.assert_allclose(resp.outputs[:2], native.y, rtol=0, atol=1e-9)
     np.testing.assert_allclose(resp.outputs[2:], native.u, rtol=0, atol=1e-9)
-    # memoised: one estimator step per sample although outputs are re-evaluated
-    assert ctrl.n_evaluations == sc.n_steps
+    # python-control calls the output function several times per step, yet
+    # no (state, input) pair is computed twice and the state moves on once
+    # per sample
+    assert len(seen) == ctrl.n_evaluations > sc.n_steps
+    assert len(set(seen)) == len(seen)
+    assert ctrl.n_updates == sc.n_steps
     # the final parameter state of the I/O system is the native estimate
     theta_end = ctrl.unpack(resp.states[2:, -1]).theta
     assert np.all(np.isfinite(theta_end)) and ctrl.nstates == 115
@@ -216,12 +232,14 @@ def test_innovation_is_the_one_step_prediction_error():
 
 
 def test_tracks_the_paper_plant():
-    """Measured (seed 0, 20 trials, u_max = 4): RLS-CE median C about 11,
-    HCE-UKF about 80, known model 0.38."""
+    """Measured (seed 0, 20 trials, u_max = 4): RLS-CE median C 12.5 (7.4 to
+    19), known model 0.38; RMS error after 1 s 0.064, noise floor 0.039."""
     sc, noise = paper_inputs(seed=0, batch=20)
     plant, y_d = da.paper_plant(), sc.reference()
     rls = da.run_closed_loop(plant, da.RLSCEController(2, u_max=4.0), y_d, noise)
-    known = da.run_closed_loop(plant, da.KnownModelController(plant, u_max=4.0), y_d, noise)
+    known = da.run_closed_loop(
+        plant, da.KnownModelController(plant, u_max=4.0), y_d, noise
+    )
     assert np.all(np.isfinite(rls.cost))
     assert 2.0 < np.median(rls.cost) < 20.0
     assert np.all(known.cost < rls.cost)  # the lower bound holds trial by trial
@@ -229,6 +247,8 @@ def test_tracks_the_paper_plant():
     late = sc.dt * np.arange(sc.n_steps) >= 1.0
     err = rls.y[..., late] - rls.y_d[..., late]
     assert np.sqrt(np.mean(err**2)) < 0.1
+    early = rls.y[..., ~late] - rls.y_d[..., ~late]
+    assert np.sqrt(np.mean(early**2)) > 2 * np.sqrt(np.mean(err**2))
 
 
 # -- parameter checks -------------------------------------------------------
@@ -237,14 +257,38 @@ def test_tracks_the_paper_plant():
 @pytest.mark.parametrize(
     "kwargs,match",
     [
-        ({"Q1": np.array([[1.0, 0.1], [0.1, 1.0]])}, "'Q1' parameter of RLSCEController must be a diagonal"),
-        ({"Q2": -np.eye(2)}, "'Q2' parameter of RLSCEController must be diagonal with real positive"),
-        ({"P0": np.eye(3)}, r"'P0' parameter of RLSCEController; expected \(10, 10\) but found \(3, 3\)"),
-        ({"P0": -np.eye(10)}, "'P0' parameter of RLSCEController must be symmetric positive definite"),
-        ({"Q_theta": -np.eye(10)}, "'Q_theta' parameter of RLSCEController must be symmetric positive semidefinite"),
-        ({"R": np.zeros((2, 2))}, "'R' parameter of RLSCEController must be symmetric positive definite"),
-        ({"theta0": np.zeros(9)}, r"'theta0' parameter of RLSCEController; expected \(10,\) but found \(9,\)"),
-        ({"u_max": -1.0}, "'u_max' parameter of RLSCEController must be a real number > 0"),
+        (
+            {"Q1": np.array([[1.0, 0.1], [0.1, 1.0]])},
+            "'Q1' parameter of RLSCEController must be a diagonal",
+        ),
+        (
+            {"Q2": -np.eye(2)},
+            "'Q2' parameter of RLSCEController must be diagonal with real positive",
+        ),
+        (
+            {"P0": np.eye(3)},
+            r"'P0' parameter of RLSCEController; expected \(10, 10\) but found \(3, 3\)",
+        ),
+        (
+            {"P0": -np.eye(10)},
+            "'P0' parameter of RLSCEController must be symmetric positive definite",
+        ),
+        (
+            {"Q_theta": -np.eye(10)},
+            "'Q_theta' parameter of RLSCEController must be symmetric positive semidefinite",
+        ),
+        (
+            {"R": np.zeros((2, 2))},
+            "'R' parameter of RLSCEController must be symmetric positive definite",
+        ),
+        (
+            {"theta0": np.zeros(9)},
+            r"'theta0' parameter of RLSCEController; expected \(10,\) but found \(9,\)",
+        ),
+        (
+            {"u_max": -1.0},
+            "'u_max' parameter of RLSCEController must be a real number > 0",
+        ),
         ({"dt": 0.0}, "'dt' parameter of RLSCEController must be a real number > 0"),
         ({"p": 2}, "'p' parameter of RegressorLayout must satisfy 0 <= p <= n = 1"),
     ],
@@ -255,10 +299,16 @@ def test_bad_parameters_raise_value_error_naming_them(kwargs, match):
 
 
 def test_rls_filter_checks_its_arguments():
-    rls = da.RLSFilter(1, 2, x=np.zeros(2), P=np.eye(2), R=np.eye(1), Q=np.zeros((2, 2)))
-    with pytest.raises(ValueError, match="'phi' parameter of RLSFilter.update must be given"):
+    rls = da.RLSFilter(
+        1, 2, x=np.zeros(2), P=np.eye(2), R=np.eye(1), Q=np.zeros((2, 2))
+    )
+    with pytest.raises(
+        ValueError, match="'phi' parameter of RLSFilter.update must be given"
+    ):
         rls.update(np.array([1.0]))
-    with pytest.raises(ValueError, match=r"'phi' parameter of RLSFilter.update; expected \(2,\)"):
+    with pytest.raises(
+        ValueError, match=r"'phi' parameter of RLSFilter.update; expected \(2,\)"
+    ):
         rls.update(np.array([1.0]), phi=np.ones(3))
 
 
