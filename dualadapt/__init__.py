@@ -35,6 +35,13 @@ from .idc import (
 )
 from .networks import NetworkLayout
 from .plants import AffinePlant, affine_plant, paper_f, paper_G, paper_plant
+from .plotting import (
+    figure2_trials,
+    plot_controls,
+    plot_cost_distribution,
+    plot_figure2,
+    plot_uncertainty,
+)
 from .scenarios import PAPER, Scenario
 from .signals import filtered_square_wave, paper_reference
 from .simulate import (
@@ -79,12 +86,17 @@ __all__ = [
     "UTWeights",
     "affine_output",
     "affine_plant",
+    "figure2_trials",
     "filtered_square_wave",
     "idc_solve",
     "paper_G",
     "paper_f",
     "paper_plant",
     "paper_reference",
+    "plot_controls",
+    "plot_cost_distribution",
+    "plot_figure2",
+    "plot_uncertainty",
     "q3_for_mode",
     "sigma_points",
     "ut_control_law",

@@ -1,0 +1,296 @@
+"""Figures: the paper's Figure 2, controls, cost distributions, uncertainty.
+
+Every function returns a :class:`matplotlib.figure.Figure` built with the
+object API (no ``pyplot`` state, no ``show()``): save it with
+``fig.savefig(path)``, or let a notebook display it. Single-trial plots take
+:class:`dualadapt.Trial` objects without batch dimensions (y of shape
+(s, T)); :func:`figure2_trials` runs the three modes of Figure 2.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ._validation import parameter_error
+from .scenarios import PAPER, Scenario
+from .simulate import Trial, simulate
+
+__all__ = [
+    "FIGURE2_MODES",
+    "figure2_trials",
+    "plot_controls",
+    "plot_cost_distribution",
+    "plot_figure2",
+    "plot_uncertainty",
+]
+
+#: Rows of Figure 2, top to bottom, with their panel titles.
+FIGURE2_MODES = {"hce": "HCE", "cautious": "cautious", "dual": "dual"}
+
+
+def figure2_trials(
+    seed=0, estimator: str = "ukf", scenario: Scenario = PAPER
+) -> dict[str, Trial]:
+    """One trial of each mode of Figure 2 with the same noise and z_0.
+
+    Parameters
+    ----------
+    seed : int or numpy.random.SeedSequence
+        Seed of the trial (:func:`dualadapt.draw_trial_inputs`): the three
+        modes see the same output noise and initial weights.
+    estimator : {"ukf", "ekf"}
+    scenario : Scenario
+        The experiment; its ``mode`` and ``q3_fraction`` are replaced by
+        each mode's Q3.
+
+    Returns
+    -------
+    dict of str to Trial
+        Keys ``"hce"``, ``"cautious"``, ``"dual"`` (Q3 = -Q1, 0, -0.7 Q1).
+
+    Examples
+    --------
+    >>> import dualadapt as da
+    >>> trials = da.figure2_trials(seed=0, scenario=da.PAPER.with_(n_steps=5))
+    >>> list(trials), trials["dual"].y.shape
+    (['hce', 'cautious', 'dual'], (2, 5))
+    """
+    return {
+        mode: simulate(
+            scenario.with_(mode=mode, estimator=estimator, q3_fraction=None), seed
+        )
+        for mode in FIGURE2_MODES
+    }
+
+
+def _single(trials, owner: str) -> dict[str, Trial]:
+    if isinstance(trials, Trial):
+        trials = {"trial": trials}
+    if not isinstance(trials, Mapping) or not trials:
+        raise parameter_error(
+            "trials", owner, "be a non-empty dict of str to Trial", trials, TypeError
+        )
+    for name, trial in trials.items():
+        if not isinstance(trial, Trial):
+            raise parameter_error(
+                "trials", owner, "map names to Trial objects", trial, TypeError
+            )
+        if trial.y.ndim != 2:
+            raise parameter_error(
+                "trials",
+                owner,
+                f"hold single trials (y of shape (s, T)); {name!r} has y of shape "
+                f"{trial.y.shape}",
+                name,
+            )
+    return dict(trials)
+
+
+def _title(name: str) -> str:
+    return FIGURE2_MODES.get(name, name)
+
+
+def _grid(trials, signal: str, owner: str, figsize) -> Figure:
+    trials = _single(trials, owner)
+    s = next(iter(trials.values())).y.shape[0]
+    fig = Figure(figsize=figsize, layout="constrained")
+    axes = fig.subplots(len(trials), s, sharex=True, squeeze=False)
+    letters = "abcdefghijklmnopqrstuvwxyz"
+    for r, (name, trial) in enumerate(trials.items()):
+        for i in range(s):
+            ax = axes[r, i]
+            panel = letters[(r * s + i) % 26]
+            if signal == "y":
+                ax.plot(trial.t, trial.y[i], label=f"$y_{i + 1}$")
+                ax.plot(trial.t, trial.y_d[i], "--", color="k", lw=1, label="reference")
+                ax.set_ylabel(f"$y_{i + 1}$")
+            else:
+                ax.step(trial.t, trial.u[i], where="post", label=f"$u_{i + 1}$")
+                ax.axhline(0.0, color="0.7", lw=0.8)
+                ax.set_ylabel(f"$u_{i + 1}$")
+            ax.set_title(f"({panel}) {_title(name)}: ${signal}_{i + 1}$")
+            ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")  # shared time axis, labelled once
+    if signal == "y":
+        axes[0, 0].legend(loc="best", fontsize="small")
+    return fig
+
+
+def plot_figure2(trials, *, ylim=None, figsize=(9.0, 7.0)) -> Figure:
+    """The paper's Figure 2: outputs and references, one row per mode.
+
+    Parameters
+    ----------
+    trials : dict of str to Trial, or Trial
+        Single trials, one row each (e.g. :func:`figure2_trials`: rows HCE,
+        cautious, dual); columns are the outputs y_1 ... y_s, each with its
+        reference y_d,i (dashed).
+    ylim : (float, float), optional
+        Common y limits; the paper truncates the HCE overshoot this way.
+    figsize : (float, float)
+        Inches.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``len(trials) * s`` axes, row-major; the shared time axis (s) is
+        labelled on the bottom row. In each axis ``lines[0]`` is y_i,
+        ``lines[1]`` the reference.
+
+    Examples
+    --------
+    >>> import dualadapt as da
+    >>> trials = da.figure2_trials(scenario=da.PAPER.with_(n_steps=5))
+    >>> fig = da.plot_figure2(trials)
+    >>> len(fig.axes), fig.axes[-1].get_xlabel()
+    (6, 'time (s)')
+    """
+    fig = _grid(trials, "y", "plot_figure2", figsize)
+    if ylim is not None:
+        for ax in fig.axes:
+            ax.set_ylim(*ylim)
+    return fig
+
+
+def plot_controls(trials, *, figsize=(9.0, 7.0)) -> Figure:
+    """The controls u of the trials of :func:`plot_figure2`, same layout.
+
+    Parameters
+    ----------
+    trials : dict of str to Trial, or Trial
+    figsize : (float, float)
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``len(trials) * s`` axes; axis (r, i) shows u_i of trial r as
+        zero-order-hold steps (``lines[0]``).
+    """
+    return _grid(trials, "u", "plot_controls", figsize)
+
+
+def plot_cost_distribution(
+    costs: Mapping[str, np.ndarray],
+    *,
+    kind: str = "box",
+    reference: Mapping[str, float] | None = None,
+    figsize=None,
+) -> Figure:
+    """Distribution of the cost C per controller, log y axis.
+
+    Parameters
+    ----------
+    costs : dict of str to ndarray, shape (trials,)
+        C of every trial for each controller (e.g. ``run_table1(...).costs``).
+    kind : {"box", "violin"}
+    reference : dict of str to float, optional
+        A value per controller drawn as a marker (e.g. the paper's median).
+    figsize : (float, float), optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axis. Non-finite costs (diverged trials) cannot be drawn; they
+        are dropped and counted in the controller's tick label, as are
+        costs <= 0 (impossible on a log axis).
+
+    Examples
+    --------
+    >>> import numpy as np, dualadapt as da
+    >>> fig = da.plot_cost_distribution({"a": np.array([1.0, 2.0, np.inf])})
+    >>> fig.axes[0].get_yscale(), fig.axes[0].get_xticklabels()[0].get_text()
+    ('log', 'a\\nn=2, 1 non-finite dropped')
+    """
+    owner = "plot_cost_distribution"
+    if not isinstance(costs, Mapping) or not costs:
+        raise parameter_error(
+            "costs", owner, "be a non-empty dict of str to arrays", costs, TypeError
+        )
+    if kind not in ("box", "violin"):
+        raise parameter_error("kind", owner, "be one of ['box', 'violin']", kind)
+    names, data, labels = list(costs), [], []
+    for name in names:
+        c = np.asarray(costs[name], dtype=float).ravel()
+        finite = c[np.isfinite(c)]
+        kept = finite[finite > 0]
+        label = f"{name}\nn={kept.size}"
+        if c.size - finite.size:
+            label += f", {c.size - finite.size} non-finite dropped"
+        if finite.size - kept.size:
+            label += f", {finite.size - kept.size} <= 0 dropped"
+        data.append(kept)
+        labels.append(label)
+    if figsize is None:
+        figsize = (max(5.0, 1.4 * len(names) + 1.5), 4.5)
+    fig = Figure(figsize=figsize, layout="constrained")
+    ax = fig.subplots()
+    pos = np.arange(1, len(names) + 1)
+    drawn = [(p, d) for p, d in zip(pos, data, strict=True) if d.size]
+    if drawn:
+        where, values = zip(*drawn, strict=True)
+        if kind == "box":
+            ax.boxplot(values, positions=where, whis=(5, 95), showfliers=True)
+        else:
+            ax.violinplot(
+                [np.log10(v) for v in values], positions=where, showmedians=True
+            )
+    if kind == "violin":  # drawn in log10 units on a linear axis
+        ax.set_ylabel("log10 C")
+    else:
+        ax.set_yscale("log")
+        ax.set_ylabel("C")
+    if reference:
+        for p, name in zip(pos, names, strict=True):
+            if name in reference:
+                v = reference[name]
+                ax.plot(p, np.log10(v) if kind == "violin" else v, "rx", ms=8)
+    ax.set_xticks(pos, labels, fontsize="small")
+    ax.set_title("Accumulated cost C per trial")
+    ax.grid(axis="y", alpha=0.3, which="both")
+    return fig
+
+
+def plot_uncertainty(trials, *, noise_var: float | None = None, figsize=None) -> Figure:
+    """The estimator's uncertainty over a trial: tr P and the innovations.
+
+    Parameters
+    ----------
+    trials : dict of str to Trial, or Trial
+        Single trials with ``trace_P`` (T,) and ``innovation`` (s, T).
+    noise_var : float, optional
+        Output-noise variance; draws the +-2 sigma band of a perfect model's
+        innovations.
+    figsize : (float, float), optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        1 + s axes: tr P_{k+1|k} (log y) over time, then the innovation
+        i_{k,j} of each output j.
+    """
+    trials = _single(trials, "plot_uncertainty")
+    s = next(iter(trials.values())).y.shape[0]
+    fig = Figure(figsize=figsize or (8.0, 2.4 * (s + 1)), layout="constrained")
+    axes = fig.subplots(1 + s, 1, sharex=True)
+    for name, trial in trials.items():
+        axes[0].plot(trial.t, trial.trace_P, label=_title(name))
+        for j in range(s):
+            axes[1 + j].plot(trial.t, trial.innovation[j], lw=1, label=_title(name))
+    axes[0].set_yscale("log")
+    axes[0].set_ylabel(r"tr $P_{k+1|k}$")
+    axes[0].set_title("Weight uncertainty")
+    axes[0].legend(fontsize="small")
+    for j in range(s):
+        ax = axes[1 + j]
+        if noise_var is not None:
+            band = 2.0 * np.sqrt(noise_var)
+            ax.axhspan(-band, band, color="0.85", label=r"$\pm 2\sigma_e$")
+        ax.set_ylabel(f"$i_{{k,{j + 1}}}$")
+        ax.set_title(f"Innovation of output {j + 1}")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    return fig
