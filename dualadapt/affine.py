@@ -90,4 +90,4 @@ def affine_output(f: np.ndarray, G: np.ndarray, u: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (..., s)
     """
-    return f + (G @ u[..., :, None])[..., 0]
+    return f + np.einsum("...ij,...j->...i", G, u)

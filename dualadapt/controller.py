@@ -132,7 +132,8 @@ class IDCCore:
     q1, q2, q3 : ndarray, shape (s,)
         Diagonals of Q1, Q2, Q3.
     R : ndarray, shape (s, s)
-    Q_rho : ndarray, shape (N, N)
+    Q_rho : ndarray, shape (N, N) or (N,)
+        Process-noise covariance, or its diagonal when it is diagonal.
     weights : UTWeights
     u_max : float or None
         Actuator bound |u_i| <= u_max applied after the law.
@@ -370,6 +371,8 @@ class DualIDCController(ct.NonlinearIOSystem):
         )
         Q_rho = PRESET["Q_rho"] * np.eye(N) if Q_rho is None else Q_rho
         Q_rho = check_matrix(Q_rho, (N, N), "Q_rho", owner)
+        if not np.any(Q_rho - np.diag(np.diag(Q_rho))):
+            Q_rho = np.diag(Q_rho).copy()  # diagonal: add it to diag(P) only
         self.P0 = check_matrix(
             PRESET["P0"] * np.eye(N) if P0 is None else P0, (N, N), "P0", owner
         )

@@ -33,6 +33,7 @@ from filterpy.kalman import (
     MerweScaledSigmaPoints,
     UnscentedKalmanFilter,
 )
+from scipy.linalg.lapack import dpotrf
 
 from ._validation import check_matrix, check_positive_int, parameter_error
 from .affine import affine_output
@@ -43,6 +44,7 @@ __all__ = [
     "PredictiveUKF",
     "ekf_correct",
     "measurement_jacobian",
+    "predictive_update",
     "sigma_factor",
     "sigma_points",
     "ut_mean",
@@ -154,8 +156,18 @@ def sigma_factor(P: np.ndarray):
     numpy.linalg.LinAlgError
         If P is not positive definite.
     """
-    L = np.linalg.cholesky(P)
-    return L, np.ascontiguousarray(np.swapaxes(L, -1, -2))
+    # LAPACK's potrf straight on each matrix: numpy's batched cholesky
+    # spends as long again on copies around the same call. P is symmetric,
+    # so its C-ordered buffer read as Fortran order is P itself, and the
+    # lower factor in Fortran order is U = L' in C order.
+    U = np.array(P, dtype=float, order="C", copy=True)
+    for mat in U.reshape(-1, *U.shape[-2:]):
+        _, info = dpotrf(mat.T, lower=1, clean=1, overwrite_a=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(
+                f"P is not positive definite (potrf info {info})"
+            )
+    return np.swapaxes(U, -1, -2), U
 
 
 def sigma_points(z: np.ndarray, P: np.ndarray, weights: UTWeights):
@@ -267,8 +279,8 @@ def ut_correct(z, P, L, Y, y, R, Q_rho, weights: UTWeights):
         Measurement y_k.
     R : ndarray, shape (s, s)
         Output-noise covariance R_eps.
-    Q_rho : ndarray, shape (N, N)
-        Process-noise covariance.
+    Q_rho : ndarray, shape (N, N) or (N,)
+        Process-noise covariance, or its diagonal.
     weights : UTWeights
 
     Returns
@@ -276,7 +288,7 @@ def ut_correct(z, P, L, Y, y, R, Q_rho, weights: UTWeights):
     z_next : ndarray, shape (..., N)
         z_{k+1|k}.
     P_next : ndarray, shape (..., N, N)
-        P_{k+1|k}, symmetrised.
+        P_{k+1|k}, exactly symmetric when P is.
     info : Correction
     """
     n = weights.n
@@ -284,11 +296,44 @@ def ut_correct(z, P, L, Y, y, R, Q_rho, weights: UTWeights):
     Pyy = ut_cross(dev, m, dev, m, weights) + R  # P_yy = sum W_c (.)(.)' + R
     # P_zy = sum W_c (Z_i - z)(Y_i - y)'; Z_i - z = +-gamma L[:, i], Z_0 - z = 0
     Pzy = (weights.w * weights.gamma) * (L @ (dev[..., :n, :] - dev[..., n:, :]))
+    return predictive_update(z, P, Pzy, Pyy, y, y_hat, Q_rho)
+
+
+def predictive_update(z, P, Pzy, Pyy, y, y_hat, Q_rho):
+    """The predictive Kalman update of Section III-A, shared by UKF and EKF.
+
+    K = P_zy P_yy^{-1}, z_{k+1|k} = z + K i_k,
+    P_{k+1|k} = P - K P_yy K' + Q_rho.
+
+    Parameters
+    ----------
+    z : ndarray, shape (..., N)
+    P : ndarray, shape (..., N, N)
+    Pzy : ndarray, shape (..., N, s)
+    Pyy : ndarray, shape (..., s, s)
+    y, y_hat : ndarray, shape (..., s)
+        Measurement y_k and its prediction y_{k|k-1}.
+    Q_rho : ndarray, shape (N, N) or (N,)
+        Process-noise covariance, or its diagonal.
+
+    Returns
+    -------
+    z_next, P_next, info : as :func:`ut_correct`
+    """
+    C = np.linalg.cholesky(Pyy)  # P_yy = C C'
     K = np.swapaxes(np.linalg.solve(Pyy, np.swapaxes(Pzy, -1, -2)), -1, -2)
     innovation = y - y_hat  # i_k = y_k - y_{k|k-1}
     z_next = z + (K @ innovation[..., :, None])[..., 0]  # z_{k+1|k} = z + K i_k
-    P_next = P - K @ Pyy @ np.swapaxes(K, -1, -2) + Q_rho  # P - K Pyy K' + Q_rho
-    P_next = 0.5 * (P_next + np.swapaxes(P_next, -1, -2))
+    # P_{k+1|k} = P - K P_yy K' + Q_rho, with K P_yy K' = (K C)(K C)', whose
+    # product is symmetric to the last bit, so P stays exactly symmetric.
+    KC = K @ C
+    P_next = KC @ np.swapaxes(KC, -1, -2)
+    np.subtract(P, P_next, out=P_next)
+    if Q_rho.ndim == 1:
+        n = Q_rho.shape[0]
+        P_next.reshape(*P_next.shape[:-2], n * n)[..., :: n + 1] += Q_rho
+    else:
+        P_next += Q_rho
     return z_next, P_next, Correction(y_hat, innovation, Pyy, K)
 
 
@@ -498,22 +543,18 @@ def ekf_correct(z, P, y_hat, H, y, R, Q_rho):
         dh/dz at z_{k|k-1}.
     y : ndarray, shape (..., s)
         Measurement y_k.
-    R, Q_rho : ndarray, shapes (s, s), (N, N)
+    R : ndarray, shape (s, s)
+    Q_rho : ndarray, shape (N, N) or (N,)
 
     Returns
     -------
     z_next, P_next : ndarray
-        z_{k+1|k}, P_{k+1|k} (symmetrised).
+        z_{k+1|k}, P_{k+1|k}.
     info : Correction
     """
-    PHt = P @ np.swapaxes(H, -1, -2)  # P H'   (the EKF's P_zy)
-    Pyy = H @ PHt + R  # P_yy = H P H' + R
-    K = np.swapaxes(np.linalg.solve(Pyy, np.swapaxes(PHt, -1, -2)), -1, -2)
-    innovation = y - y_hat  # i_k
-    z_next = z + (K @ innovation[..., :, None])[..., 0]  # z + K i_k
-    P_next = P - K @ Pyy @ np.swapaxes(K, -1, -2) + Q_rho  # P - K Pyy K' + Q_rho
-    P_next = 0.5 * (P_next + np.swapaxes(P_next, -1, -2))
-    return z_next, P_next, Correction(y_hat, innovation, Pyy, K)
+    Pzy = P @ np.swapaxes(H, -1, -2)  # P H', the EKF's P_zy
+    Pyy = H @ Pzy + R  # P_yy = H P H' + R
+    return predictive_update(z, P, Pzy, Pyy, y, y_hat, Q_rho)
 
 
 class PredictiveEKF(ExtendedKalmanFilter):
