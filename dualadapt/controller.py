@@ -170,7 +170,9 @@ class IDCCore:
             return (P, *self.layout.jacobians(z, x))
         L, U = sigma_factor(P)  # the step's one Cholesky
         # F, G at the sigma points z, z +- gamma L[:, i] (Sec. III-A propagation)
-        F, G = self.layout.evaluate_spread(z, U, x, scale=self.weights.gamma)
+        F, G = self.layout.evaluate_spread(
+            z, U, x, scale=self.weights.gamma, upper=True
+        )
         return L, F, G
 
     def correct(self, z, P, evaluation, u_prev, y):

@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from ._validation import check_positive_int
 from .affine import RegressorLayout
 
@@ -167,7 +168,9 @@ class NetworkLayout:
         """
         return self._forward(z, x)[:2]
 
-    def evaluate_spread(self, z: np.ndarray, D: np.ndarray, x: np.ndarray, scale=1.0):
+    def evaluate_spread(
+        self, z: np.ndarray, D: np.ndarray, x: np.ndarray, scale=1.0, *, upper=False
+    ):
         """f~ and G~ at z and at z +- scale D_i for every row D_i of D.
 
         This is :meth:`evaluate` at the 2M + 1 points [z; z + scale D; z -
@@ -185,6 +188,10 @@ class NetworkLayout:
         x : ndarray, shape (..., s (n + p))
             Regressor, broadcast against the batch dimensions of ``z``.
         scale : float
+        upper : bool
+            Declare D upper triangular with M = N (D[i, j] = 0 for j < i), as
+            the transposed Cholesky factor is. Rows i >= len(q) then leave
+            f~ exactly unchanged, and only the others are evaluated for it.
 
         Returns
         -------
@@ -195,12 +202,12 @@ class NetworkLayout:
         """
         s, lf, lg, la = self.s, self.hidden_f, self.hidden_g, self.n_inputs
         xt = self.augment(x)[..., :, None]  # (..., L_a, 1)
-        m = D.shape[-2]
         batch = D.shape[:-2]
         i0, i1 = s * lf, s * lf + lf * la
         i2 = i1 + s * s * lg
 
         def layer(out_w, hid, out_dev, hid_dev, n_out, n_hid):
+            m = hid_dev.shape[-2]
             # pre-activations at z + c D_i are hid' x~ + c hid_dev,i' x~,
             # one matmul for all rows (Definition 2)
             pre0 = (hid @ xt)[..., None, :, 0]  # (..., 1, L)
@@ -217,7 +224,16 @@ class NetworkLayout:
             return out
 
         w, a, v, b = self.split(z)
-        F = layer(w, a, D[..., :i0], D[..., i0:i1], s, lf)
+        if upper:
+            # rows n_q.. of an upper-triangular D are zero in q: f~ stays f~(z)
+            nq, m = self.n_q, D.shape[-2]
+            Fq = layer(w, a, D[..., :nq, :i0], D[..., :nq, i0:i1], s, lf)
+            same = np.broadcast_to(Fq[..., :1, :], (*Fq.shape[:-2], m - nq, s))
+            F = np.concatenate(
+                [Fq[..., : nq + 1, :], same, Fq[..., nq + 1 :, :], same], -2
+            )
+        else:
+            F = layer(w, a, D[..., :i0], D[..., i0:i1], s, lf)
         v = v.reshape(*v.shape[:-3], s * s, lg)
         G = layer(v, b, D[..., i1:i2], D[..., i2:], s * s, lg)
         return F, G.reshape(*G.shape[:-1], s, s)

@@ -140,3 +140,18 @@ def test_spread_evaluation_equals_explicit_sigma_points(rng):
     F2, G2 = layout.evaluate_spread(z, np.swapaxes(L, 1, 2), x, scale=w.gamma)
     np.testing.assert_allclose(F2, F, rtol=1e-12, atol=1e-13)
     np.testing.assert_allclose(G2, G, rtol=1e-12, atol=1e-13)
+
+
+def test_spread_evaluation_of_upper_triangular_rows(rng):
+    """upper=True skips f~ for rows without q entries and changes nothing."""
+    layout = da.NetworkLayout(2, 1, 0)
+    N = layout.n_weights
+    z, x = rng.uniform(-0.5, 0.5, (4, N)), rng.normal(size=(4, 2))
+    U = np.triu(rng.normal(size=(4, N, N)))
+    F, G = layout.evaluate_spread(z, U, x, scale=0.01)
+    F2, G2 = layout.evaluate_spread(z, U, x, scale=0.01, upper=True)
+    np.testing.assert_array_equal(F2, F)
+    np.testing.assert_array_equal(G2, G)
+    Zp = z[:, None, :] + 0.01 * U
+    Fp, _ = layout.evaluate(Zp, x[:, None, :])
+    np.testing.assert_allclose(F2[:, 1 : N + 1], Fp, rtol=1e-12, atol=1e-14)
