@@ -1,0 +1,217 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import dualadapt as da
+from dualadapt import montecarlo as mc
+
+SHORT = da.PAPER.with_(n_steps=30)
+NAMES = ["UKF-Dual", "EKF-HCE", "Known-model"]
+
+
+def test_trial_seed_is_the_spawned_child():
+    children = np.random.SeedSequence(3).spawn(5)
+    for i, child in enumerate(children):
+        a = np.random.default_rng(mc.trial_seed(3, i)).random(4)
+        np.testing.assert_array_equal(a, np.random.default_rng(child).random(4))
+
+
+def test_units_match_single_trial_simulation():
+    """A batched unit gives each trial's cost as simulate() does alone."""
+    cost, diverged = mc.run_unit("UKF-Dual", SHORT, 0, [0, 1, 2])
+    assert not diverged.any()
+    for i in range(3):
+        single = da.simulate(
+            SHORT.with_(estimator="ukf", mode="dual"), mc.trial_seed(0, i)
+        )
+        assert cost[i] == pytest.approx(float(single.cost), rel=1e-6)
+
+
+def test_common_random_numbers_across_controllers():
+    z_ukf, e_ukf = da.draw_trial_inputs(mc.trial_seed(0, 4), 65, 2, 30, 0.0015)
+    _, e_known = da.draw_trial_inputs(mc.trial_seed(0, 4), 1, 2, 30, 0.0015)
+    np.testing.assert_array_equal(e_ukf, e_known)
+
+
+def test_costs_identical_across_jobs_and_dask(tmp_path):
+    pytest.importorskip("dask.distributed")
+    kw = dict(controllers=NAMES, scenario=SHORT, chunk=2, seed=11)
+    one = mc.run_table1(5, jobs=1, out=tmp_path / "j1", **kw)
+    two = mc.run_table1(5, jobs=2, out=tmp_path / "j2", **kw)
+    dask = mc.run_table1(5, jobs=2, scheduler="local-dask", out=tmp_path / "dk", **kw)
+    ref = (tmp_path / "j1" / "costs.csv").read_bytes()
+    assert (tmp_path / "j2" / "costs.csv").read_bytes() == ref
+    assert (tmp_path / "dk" / "costs.csv").read_bytes() == ref
+    assert len(ref.decode().splitlines()) == 1 + 5 * len(NAMES)
+    for name in NAMES:
+        np.testing.assert_array_equal(one.costs[name], two.costs[name])
+        np.testing.assert_array_equal(one.costs[name], dask.costs[name])
+
+
+def test_summary_statistics_are_those_of_the_costs():
+    res = mc.run_table1(8, controllers=["EKF-Dual"], scenario=SHORT, jobs=1, chunk=3)
+    c = res.costs["EKF-Dual"]
+    row = res.summary[0]
+    assert row["median"] == pytest.approx(np.median(c))
+    assert row["mean"] == pytest.approx(np.mean(c))
+    assert row["variance"] == pytest.approx(np.var(c, ddof=1))
+    assert row["median_ci_low"] <= row["median"] <= row["median_ci_high"]
+    assert row["trials"] == 8 and row["diverged"] == 0
+
+
+def test_paired_comparison_against_scipy():
+    from scipy.stats import wilcoxon
+
+    rng = np.random.default_rng(0)
+    a, b = rng.gamma(2, 1, 40), rng.gamma(2, 1.3, 40)
+    out = mc.paired_comparison(a, b)
+    assert out["better"] == pytest.approx(np.mean(a < b))
+    assert out["p_value"] == pytest.approx(wilcoxon(a - b).pvalue)
+
+
+def _faulty_inputs(bad_trial, where):
+    real = mc.draw_trial_inputs
+
+    def draw(seed, *args):
+        z0, noise = real(seed, *args)
+        if seed.spawn_key == (bad_trial,):
+            noise = noise.copy()
+            noise[:, where] = np.nan if where < noise.shape[1] - 2 else np.inf
+        return z0, noise
+
+    return draw
+
+
+@pytest.mark.parametrize("where", [5, 28])
+def test_divergent_trial_is_recorded_and_does_not_stop_the_run(
+    monkeypatch, tmp_path, where
+):
+    """A lost-cause trial (NaN mid-run, or an overflow at the end) is marked."""
+    monkeypatch.setattr(mc, "draw_trial_inputs", _faulty_inputs(2, where))
+    res = mc.run_table1(
+        4, controllers=["UKF-Dual"], scenario=SHORT, jobs=1, out=tmp_path
+    )
+    cost, div = res.costs["UKF-Dual"], res.diverged["UKF-Dual"]
+    np.testing.assert_array_equal(div, [False, False, True, False])
+    assert cost[2] == np.inf and np.isfinite(cost[[0, 1, 3]]).all()
+    monkeypatch.undo()
+    for i in (0, 1, 3):  # the others are what they are without the fault
+        alone = mc.run_unit("UKF-Dual", SHORT, 0, [i])[0][0]
+        assert cost[i] == pytest.approx(alone, rel=1e-6)
+    assert res.summary[0]["diverged"] == 1
+    rows = (tmp_path / "costs.csv").read_text().splitlines()
+    assert rows[3] == "UKF-Dual,2,0,inf,1"
+    summary_row = (tmp_path / "table1.csv").read_text().splitlines()[1].split(",")
+    assert summary_row[0] == "UKF-Dual" and summary_row[-1] == "1"
+
+
+def _cli(*args):
+    return [sys.executable, "-m", "dualadapt.cli", "table1", *args]
+
+
+def test_kill_and_resume_gives_the_same_costs(tmp_path):
+    args = [
+        "--trials",
+        "24",
+        "--chunk",
+        "3",
+        "--controllers",
+        "UKF-Dual,Known-model",
+        "--jobs",
+        "1",
+        "--quiet",
+    ]
+    full = tmp_path / "full"
+    subprocess.run(_cli(*args, "--out", str(full)), check=True, capture_output=True)
+    part = tmp_path / "part"
+    proc = subprocess.Popen(
+        _cli(*args, "--out", str(part)),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if len(list((part / "chunks").glob("*.json"))) >= 3:
+            break
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done = len(list((part / "chunks").glob("*.json")))
+    assert 3 <= done < 16, "the kill should land mid-run"
+    assert not (part / "costs.csv").exists()
+    subprocess.run(
+        _cli(*args, "--out", str(part), "--resume"), check=True, capture_output=True
+    )
+    assert (part / "costs.csv").read_bytes() == (full / "costs.csv").read_bytes()
+
+
+def test_resume_refuses_other_configuration(tmp_path):
+    mc.run_table1(2, controllers=["Known-model"], scenario=SHORT, jobs=1, out=tmp_path)
+    with pytest.raises(ValueError, match="'resume' parameter"):
+        mc.run_table1(
+            3,
+            controllers=["Known-model"],
+            scenario=SHORT,
+            jobs=1,
+            out=tmp_path,
+            resume=True,
+        )
+
+
+def test_cli_writes_the_five_files_and_seven_rows(tmp_path, capsys):
+    from dualadapt.cli import main
+
+    rc = main(
+        [
+            "table1",
+            "--trials",
+            "3",
+            "--chunk",
+            "3",
+            "--jobs",
+            "2",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ]
+    )
+    assert rc == 0
+    for name in ["costs.csv", "table1.csv", "table1.md", "config.json", "costs.png"]:
+        assert (tmp_path / name).stat().st_size > 0
+    rows = (tmp_path / "table1.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in rows[1:]] == list(mc.CONTROLLERS)
+    assert len((tmp_path / "costs.csv").read_text().splitlines()) == 1 + 3 * 7
+    config = json.loads((tmp_path / "config.json").read_text())
+    assert config["scenario"]["u_max"] == 4.0 and "numpy" in config["versions"]
+    out = capsys.readouterr().out
+    assert "| UKF-Dual |" in out and "74.18" in out  # the paper's numbers beside ours
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (
+            ["--trials", "-3"],
+            "argument --trials: expected a positive integer, got '-3'",
+        ),
+        (["--controllers", "UKF-Bold"], "unknown controller 'UKF-Bold'"),
+        (["--u-max", "0"], "argument --u-max: expected a positive number"),
+        (["--out", "/proc/nope/t1"], "argument --out: cannot write to /proc/nope/t1"),
+    ],
+)
+def test_cli_bad_arguments_exit_2_with_one_line(args, message):
+    res = subprocess.run(
+        _cli(*args),
+        capture_output=True,
+        text=True,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+    )
+    assert res.returncode == 2
+    assert message in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
