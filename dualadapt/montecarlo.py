@@ -27,7 +27,7 @@ from scipy import stats
 from ._validation import check_positive_int, parameter_error
 from .baselines import KnownModelController
 from .scenarios import PAPER, Scenario
-from .simulate import draw_trial_inputs, run_closed_loop
+from .simulate import run_closed_loop, scenario_inputs
 
 __all__ = [
     "CONTROLLERS",
@@ -102,16 +102,7 @@ def build_controller(name: str, scenario: Scenario):
 def _simulate_trials(name, scenario, seed, trials):
     plant, ctrl = scenario.plant(), build_controller(name, scenario)
     n_weights = getattr(getattr(ctrl, "layout", None), "n_weights", 1)
-    inputs = [
-        draw_trial_inputs(
-            trial_seed(seed, t),
-            n_weights,
-            scenario.s,
-            scenario.n_steps,
-            scenario.noise_var,
-        )
-        for t in trials
-    ]
+    inputs = [scenario_inputs(scenario, trial_seed(seed, t), n_weights) for t in trials]
     z0 = np.array([z for z, _ in inputs])
     noise = np.array([e for _, e in inputs])
     return run_closed_loop(plant, ctrl, scenario.reference(), noise, z0).cost

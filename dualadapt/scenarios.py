@@ -43,6 +43,8 @@ class Scenario:
         Q1 = q1 I, Q2 = q2 I, R = r I, Q_rho = q_rho I, P0 = p0 I.
     hidden_f, hidden_g : int
         Hidden units of the networks.
+    z0_bound : float
+        Initial weights z_0 are i.i.d. U(-z0_bound, z0_bound).
     alpha, beta : float
         UT parameters (kappa = 3 - N).
     """
@@ -62,6 +64,7 @@ class Scenario:
     p0: float = 1.0
     hidden_f: int = 6
     hidden_g: int = 5
+    z0_bound: float = 0.2
     alpha: float = 1e-3
     beta: float = 2.0
 

@@ -23,6 +23,7 @@ __all__ = [
     "closed_loop",
     "draw_trial_inputs",
     "run_closed_loop",
+    "scenario_inputs",
     "simulate",
     "tracking_cost",
 ]
@@ -74,7 +75,14 @@ def tracking_cost(y_d: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.sum((y_d - y) ** 2, axis=(-2, -1))
 
 
-def draw_trial_inputs(seed, n_weights: int, s: int, n_steps: int, noise_var: float):
+def draw_trial_inputs(
+    seed,
+    n_weights: int,
+    s: int,
+    n_steps: int,
+    noise_var: float,
+    z0_bound: float = INITIAL_WEIGHT_BOUND,
+):
     """Initial weights z_0 and output noise of one trial from its seed.
 
     The noise and z_0 come from two independent child streams of ``seed``,
@@ -92,11 +100,12 @@ def draw_trial_inputs(seed, n_weights: int, s: int, n_steps: int, noise_var: flo
         Number of samples T.
     noise_var : float
         Variance of each noise element.
+    z0_bound : float
+        z_0 elements are i.i.d. U(-z0_bound, z0_bound) (0.2 in the preset).
 
     Returns
     -------
     z0 : ndarray, shape (N,)
-        i.i.d. U(-0.2, 0.2).
     noise : ndarray, shape (s, T)
         Column k is e_{k+1}, the noise entering y_{k+1}.
     """
@@ -106,8 +115,7 @@ def draw_trial_inputs(seed, n_weights: int, s: int, n_steps: int, noise_var: flo
     noise = np.random.default_rng(noise_seq).normal(
         0.0, np.sqrt(noise_var), (s, n_steps)
     )
-    b = INITIAL_WEIGHT_BOUND
-    z0 = np.random.default_rng(weight_seq).uniform(-b, b, n_weights)
+    z0 = np.random.default_rng(weight_seq).uniform(-z0_bound, z0_bound, n_weights)
     return z0, noise
 
 
@@ -182,14 +190,20 @@ def simulate(scenario: Scenario = PAPER, seed=0) -> Trial:
     ((2, 126), True)
     """
     plant, controller = scenario.plant(), scenario.controller()
-    z0, noise = draw_trial_inputs(
+    z0, noise = scenario_inputs(scenario, seed, controller.layout.n_weights)
+    return run_closed_loop(plant, controller, scenario.reference(), noise, z0)
+
+
+def scenario_inputs(scenario: Scenario, seed, n_weights: int):
+    """:func:`draw_trial_inputs` with the sizes and noise of ``scenario``."""
+    return draw_trial_inputs(
         seed,
-        controller.layout.n_weights,
+        n_weights,
         scenario.s,
         scenario.n_steps,
         scenario.noise_var,
+        scenario.z0_bound,
     )
-    return run_closed_loop(plant, controller, scenario.reference(), noise, z0)
 
 
 def closed_loop(

@@ -76,10 +76,10 @@ def test_paired_comparison_against_scipy():
 
 
 def _faulty_inputs(bad_trial, where):
-    real = mc.draw_trial_inputs
+    real = mc.scenario_inputs
 
-    def draw(seed, *args):
-        z0, noise = real(seed, *args)
+    def draw(scenario, seed, *args):
+        z0, noise = real(scenario, seed, *args)
         if seed.spawn_key == (bad_trial,):
             noise = noise.copy()
             noise[:, where] = np.nan if where < noise.shape[1] - 2 else np.inf
@@ -93,7 +93,7 @@ def test_divergent_trial_is_recorded_and_does_not_stop_the_run(
     monkeypatch, tmp_path, where
 ):
     """A lost-cause trial (NaN mid-run, or an overflow at the end) is marked."""
-    monkeypatch.setattr(mc, "draw_trial_inputs", _faulty_inputs(2, where))
+    monkeypatch.setattr(mc, "scenario_inputs", _faulty_inputs(2, where))
     res = mc.run_table1(
         4, controllers=["UKF-Dual"], scenario=SHORT, jobs=1, out=tmp_path
     )

@@ -1,0 +1,154 @@
+"""Speed of the Table I controllers, and of the full default ``dualadapt table1``.
+
+Reports, for each estimator, trial-steps per second of
+
+* the batched native path that ``dualadapt table1`` runs (one BLAS thread,
+  ``montecarlo.CHUNK`` trials per batch), and
+* the same controller built on filterpy's stock ``UnscentedKalmanFilter``
+  (or ``ExtendedKalmanFilter``) ``predict()`` / ``update()``, one trial at a
+  time, with the networks evaluated at filterpy's sigma points,
+
+with the ratio, then the wall time of the full default table (3,500 trials)
+in a subprocess. Medians over ``--repeats`` runs.
+
+    python benchmarks/bench_table1.py [--repeats 3] [--skip-full]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter, UnscentedKalmanFilter
+from threadpoolctl import threadpool_limits
+
+import dualadapt as da
+from dualadapt import montecarlo as mc
+
+
+def batched_rate(estimator: str, repeats: int) -> float:
+    """Trial-steps per second of the native batched path."""
+    name = f"{estimator.upper()}-Dual"
+    trials = list(range(mc.CHUNK))
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        mc.run_unit(name, da.PAPER, 0, trials)
+        times.append(time.perf_counter() - t0)
+    return len(trials) * da.PAPER.n_steps / statistics.median(times)
+
+
+def stock_trial(estimator: str, seed, n_steps: int) -> float:
+    """One dual trial with filterpy's stock filter; returns its cost C."""
+    sc = da.PAPER.with_(estimator=estimator, n_steps=n_steps)
+    plant, ctrl = sc.plant(), sc.controller()
+    core, layout = ctrl.core, ctrl.layout
+    N = layout.n_weights
+    z0, noise = da.draw_trial_inputs(seed, N, 2, n_steps, sc.noise_var)
+    y_d = sc.reference()
+    Q_rho = np.diag(core.Q_rho) if core.Q_rho.ndim == 1 else core.Q_rho
+    if estimator == "ukf":
+        filt = UnscentedKalmanFilter(
+            N, 2, 1.0, hx=None, fx=lambda z, dt: z, points=core.weights.points
+        )
+    else:
+        filt = ExtendedKalmanFilter(N, 2)
+        filt.F = np.eye(N)
+    filt.x, filt.P, filt.R, filt.Q = z0.copy(), ctrl.P0.copy(), core.R, Q_rho
+    if estimator == "ukf":
+        filt.sigmas_f = filt.points_fn.sigma_points(filt.x, filt.P)
+    x = np.zeros(2)
+    x_prev, u_prev = np.zeros(2), np.zeros(2)
+    cost = 0.0
+    for k in range(n_steps):
+        y = x.copy()
+        cost += float(np.sum((y_d[:, k] - y) ** 2))
+        if k >= 1:
+
+            def hx(z, xr=x_prev, u=u_prev):
+                f, G = layout.evaluate(z, xr)
+                return f + G @ u
+
+            if estimator == "ukf":
+                filt.update(y, hx=hx)  # filterpy calls hx once per sigma point
+            else:
+
+                def jac(z, xr=x_prev, u=u_prev):
+                    _, _, A, C = layout.jacobians(z, xr)
+                    return A + np.einsum("ijn,j->in", C, u)
+
+                filt.update(y, jac, hx)
+            filt.predict()  # identity transition, adds Q_rho
+        x_prev = y.copy()
+        if estimator == "ukf":
+            F, G = layout.evaluate(filt.sigmas_f, x_prev[None, :])
+            u = da.ut_control_law(F, G, y_d[:, k + 1], core.q1, core.q2, core.q3, core.weights)
+        else:
+            f, G, A, C = layout.jacobians(filt.x, x_prev)
+            u = da.linearised_control_law(
+                f, G, A, C, filt.P, y_d[:, k + 1], core.q1, core.q2, core.q3
+            )
+        u = np.clip(u, -sc.u_max, sc.u_max)
+        u_prev = u
+        x = plant.step(x, u, noise[:, k])
+    return cost
+
+
+def stock_rate(estimator: str, repeats: int, n_steps: int = 60) -> float:
+    """Trial-steps per second of the stock-filterpy controller."""
+    times = []
+    for r in range(repeats):
+        t0 = time.perf_counter()
+        stock_trial(estimator, mc.trial_seed(0, r), n_steps)
+        times.append(time.perf_counter() - t0)
+    return n_steps / statistics.median(times)
+
+
+def full_table_wall() -> float:
+    """Wall time of the full default ``dualadapt table1`` (3,500 trials)."""
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        subprocess.run(
+            [sys.executable, "-m", "dualadapt.cli", "table1", "--out", out, "--quiet"],
+            check=True,
+            stdout=subprocess.DEVNULL,
+            env={**os.environ, "MPLBACKEND": "Agg"},
+        )
+        return time.perf_counter() - t0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--skip-full", action="store_true")
+    args = parser.parse_args()
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            cpu = next(line.split(":", 1)[1].strip() for line in fh if "model name" in line)
+    except (OSError, StopIteration):
+        pass
+    print(f"machine: {cpu}, {len(os.sched_getaffinity(0))} cores; numpy {np.__version__}")
+    print(f"{'estimator':10s} {'batched /s':>12s} {'stock /s':>10s} {'ratio':>7s}")
+    with threadpool_limits(1):
+        for est in ("ukf", "ekf"):
+            fast = batched_rate(est, args.repeats)
+            slow = stock_rate(est, args.repeats)
+            print(f"{est:10s} {fast:12.0f} {slow:10.0f} {fast / slow:7.1f}")
+    if not args.skip_full:
+        walls = [full_table_wall() for _ in range(args.repeats)]
+        print(
+            f"full default table (3,500 trials): median {statistics.median(walls):.1f} s "
+            f"wall over {len(walls)} runs ({', '.join(f'{w:.1f}' for w in walls)})"
+        )
+
+
+if __name__ == "__main__":
+    main()
