@@ -2,7 +2,9 @@
 
 Every function returns a :class:`matplotlib.figure.Figure` built with the
 object API (no ``pyplot`` state, no ``show()``): save it with
-``fig.savefig(path)``, or let a notebook display it. Single-trial plots take
+``fig.savefig(path)``, or let a notebook display it (in Jupyter after
+``%matplotlib inline`` or an ``import matplotlib.pyplot``, which register
+the figure display). Single-trial plots take
 :class:`dualadapt.Trial` objects without batch dimensions (y of shape
 (s, T)); :func:`figure2_trials` runs the three modes of Figure 2.
 """
@@ -178,6 +180,7 @@ def plot_cost_distribution(
     *,
     kind: str = "box",
     reference: Mapping[str, float] | None = None,
+    title: str = "Accumulated cost C per trial",
     figsize=None,
 ) -> Figure:
     """Distribution of the cost C per controller, log y axis.
@@ -189,6 +192,7 @@ def plot_cost_distribution(
     kind : {"box", "violin"}
     reference : dict of str to float, optional
         A value per controller drawn as a marker (e.g. the paper's median).
+    title : str
     figsize : (float, float), optional
 
     Returns
@@ -249,7 +253,7 @@ def plot_cost_distribution(
                 v = reference[name]
                 ax.plot(p, np.log10(v) if kind == "violin" else v, "rx", ms=8)
     ax.set_xticks(pos, labels, fontsize="small")
-    ax.set_title("Accumulated cost C per trial")
+    ax.set_title(title)
     ax.grid(axis="y", alpha=0.3, which="both")
     return fig
 
