@@ -326,3 +326,15 @@ def test_estimator_object_runs_the_controller_equations(rng):
             rls.update(y, phi=phi)
         np.testing.assert_allclose(state.theta, rls.x, rtol=1e-13, atol=1e-13)
         np.testing.assert_allclose(state.P, rls.P, rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize(
+    "obj", [da.RLSCEController, da.RLSFilter, da.KnownModelController]
+)
+def test_every_argument_is_documented(obj):
+    import inspect
+
+    doc = obj.__doc__
+    for name in inspect.signature(obj.__init__).parameters:
+        if name != "self":
+            assert f"\n    {name}" in doc or f", {name}" in doc, name

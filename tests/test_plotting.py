@@ -129,3 +129,20 @@ def test_bad_arguments_name_the_parameter(trials):
         da.plot_controls({})
     with pytest.raises(ValueError, match="'kind' parameter of plot_cost_distribution"):
         da.plot_cost_distribution({"a": np.ones(3)}, kind="bar")
+
+
+@pytest.mark.parametrize(
+    "fn",
+    [
+        da.figure2_trials,
+        da.plot_figure2,
+        da.plot_controls,
+        da.plot_cost_distribution,
+        da.plot_uncertainty,
+    ],
+)
+def test_every_argument_is_documented(fn):
+    import inspect
+
+    for name in inspect.signature(fn).parameters:
+        assert f"\n    {name} :" in fn.__doc__, name
