@@ -89,7 +89,9 @@ def stock_trial(estimator: str, seed, n_steps: int) -> float:
         x_prev = y.copy()
         if estimator == "ukf":
             F, G = layout.evaluate(filt.sigmas_f, x_prev[None, :])
-            u = da.ut_control_law(F, G, y_d[:, k + 1], core.q1, core.q2, core.q3, core.weights)
+            u = da.ut_control_law(
+                F, G, y_d[:, k + 1], core.q1, core.q2, core.q3, core.weights
+            )
         else:
             f, G, A, C = layout.jacobians(filt.x, x_prev)
             u = da.linearised_control_law(
@@ -132,10 +134,14 @@ def main() -> None:
     cpu = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as fh:
-            cpu = next(line.split(":", 1)[1].strip() for line in fh if "model name" in line)
+            cpu = next(
+                line.split(":", 1)[1].strip() for line in fh if "model name" in line
+            )
     except (OSError, StopIteration):
         pass
-    print(f"machine: {cpu}, {len(os.sched_getaffinity(0))} cores; numpy {np.__version__}")
+    print(
+        f"machine: {cpu}, {len(os.sched_getaffinity(0))} cores; numpy {np.__version__}"
+    )
     print(f"{'estimator':10s} {'batched /s':>12s} {'stock /s':>10s} {'ratio':>7s}")
     with threadpool_limits(1):
         for est in ("ukf", "ekf"):
@@ -144,9 +150,10 @@ def main() -> None:
             print(f"{est:10s} {fast:12.0f} {slow:10.0f} {fast / slow:7.1f}")
     if not args.skip_full:
         walls = [full_table_wall() for _ in range(args.repeats)]
+        runs = ", ".join(f"{w:.1f}" for w in walls)
         print(
-            f"full default table (3,500 trials): median {statistics.median(walls):.1f} s "
-            f"wall over {len(walls)} runs ({', '.join(f'{w:.1f}' for w in walls)})"
+            "full default table (3,500 trials): median "
+            f"{statistics.median(walls):.1f} s wall over {len(walls)} runs ({runs})"
         )
 
 

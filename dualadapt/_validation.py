@@ -13,6 +13,7 @@ import numbers
 import numpy as np
 
 __all__ = [
+    "check_covariance",
     "check_diagonal",
     "check_matrix",
     "check_positive_int",
@@ -119,4 +120,34 @@ def check_diagonal(
         )
     if sign == "nonpositive" and np.any(diag > 0):
         raise parameter_error(name, owner, "be diagonal with elements <= 0", arr)
+    return arr
+
+
+def check_covariance(
+    value, size: int, name: str, owner: str, *, definite: bool = True
+) -> np.ndarray:
+    """Return ``value`` as a symmetric positive (semi)definite (size, size) array.
+
+    Parameters
+    ----------
+    value : array_like, shape (size, size)
+    size : int
+    name, owner : str
+        Parameter and owner names used in the error message.
+    definite : bool
+        Require positive definite (else positive semidefinite).
+    """
+    arr = check_matrix(value, (size, size), name, owner)
+    scale = max(1.0, float(np.abs(arr).max()))
+    if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * scale):
+        raise parameter_error(name, owner, "be a symmetric matrix", arr)
+    lam_min = float(np.linalg.eigvalsh(0.5 * (arr + arr.T)).min())
+    if definite and lam_min <= 0:
+        raise parameter_error(
+            name, owner, "be positive definite (all eigenvalues > 0)", arr
+        )
+    if not definite and lam_min < -1e-12 * scale:
+        raise parameter_error(
+            name, owner, "be positive semidefinite (all eigenvalues >= 0)", arr
+        )
     return arr

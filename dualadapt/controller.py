@@ -20,6 +20,7 @@ import control as ct
 import numpy as np
 
 from ._validation import (
+    check_covariance,
     check_diagonal,
     check_matrix,
     check_positive_real,
@@ -31,7 +32,7 @@ from .estimators import (
     UTWeights,
     ekf_correct,
     measurement_jacobian,
-    sigma_factor,
+    robust_sigma_factor,
     ut_correct,
 )
 from .idc import (
@@ -70,6 +71,10 @@ class StepResult(NamedTuple):
         the next step's correction needs.
     correction : Correction or None
         Diagnostics of this step's correction (None at k = 0).
+    lost : ndarray of bool, shape (...)
+        y_k was lost (NaN or inf).
+    repaired : ndarray of bool, shape (...)
+        P_{k+1|k} was not positive definite and was repaired.
     """
 
     u: np.ndarray
@@ -78,6 +83,8 @@ class StepResult(NamedTuple):
     x: np.ndarray
     evaluation: tuple
     correction: Correction | None
+    lost: np.ndarray
+    repaired: np.ndarray
 
 
 class IDCState(NamedTuple):
@@ -93,6 +100,9 @@ class IDCState(NamedTuple):
         Applied input u_{k-1}.
     k : int
         Samples taken so far.
+    counts : ndarray, shape (..., 3)
+        Lost samples, skipped corrections (lost samples included) and
+        repaired covariances so far.
     evaluation : tuple or None
         ``IDCCore.evaluate(z, P, x_prev)`` if known.
     """
@@ -102,6 +112,7 @@ class IDCState(NamedTuple):
     x_prev: np.ndarray
     u_prev: np.ndarray
     k: int
+    counts: np.ndarray
     evaluation: tuple | None = None
 
 
@@ -160,20 +171,23 @@ class IDCCore:
 
         Returns
         -------
-        tuple of ndarray
+        evaluation : tuple of ndarray
             UKF: ``(L, F, G)``, the Cholesky factor (..., N, N), f~
             (..., 2N + 1, s) and G~ (..., 2N + 1, s, s) at every sigma
             point. EKF: ``(P, f, G, A, C)``, f~, G~ and their Jacobians
             at z.
+        P : ndarray, shape (..., N, N)
+            P, repaired where it was not positive definite (UKF).
+        repaired : ndarray of bool, shape (...)
         """
         if self.estimator == "ekf":
-            return (P, *self.layout.jacobians(z, x))
-        L, U = sigma_factor(P)  # the step's one Cholesky
+            return (P, *self.layout.jacobians(z, x)), P, np.zeros(z.shape[:-1], bool)
+        L, U, P, repaired = robust_sigma_factor(P)  # the step's one Cholesky
         # F, G at the sigma points z, z +- gamma L[:, i] (Sec. III-A propagation)
         F, G = self.layout.evaluate_spread(
             z, U, x, scale=self.weights.gamma, upper=True
         )
-        return L, F, G
+        return (L, F, G), P, repaired
 
     def correct(self, z, P, evaluation, u_prev, y):
         """Predictive correction with y_k (Sec. III-A, or its EKF analogue).
@@ -230,18 +244,26 @@ class IDCCore:
         info = None
         if correct:
             if evaluation is None:
-                evaluation = self.evaluate(z, P, x_prev)
+                evaluation = self.evaluate(z, P, x_prev)[0]
             z, P, info = self.correct(z, P, evaluation, u_prev, y)
         x = self.layout.regressor.shift(x_prev, y, u_prev)  # x_k
-        evaluation = self.evaluate(z, P, x)
-        return StepResult(self.law(evaluation, y_d), z, P, x, evaluation, info)
+        lost = ~np.all(np.isfinite(y), axis=-1)
+        if np.any(lost):
+            # a lost y_k cannot enter x_k: the law acts on the last good one
+            x = np.where(lost[..., None], x_prev, x)
+        evaluation, P, repaired = self.evaluate(z, P, x)
+        u = self.law(evaluation, y_d)
+        return StepResult(u, z, P, x, evaluation, info, lost, repaired)
 
     def initial_state(self, z0: np.ndarray, P0: np.ndarray) -> IDCState:
         """State at k = 0 for weight estimates ``z0`` of shape (..., N)."""
         batch = z0.shape[:-1]
         s, dx = self.layout.s, self.layout.regressor.dim
         P = np.broadcast_to(P0, (*batch, *P0.shape)).copy()
-        return IDCState(z0.copy(), P, np.zeros((*batch, dx)), np.zeros((*batch, s)), 0)
+        zeros = np.zeros
+        return IDCState(
+            z0.copy(), P, zeros((*batch, dx)), zeros((*batch, s)), 0, zeros((*batch, 3))
+        )
 
     def advance(self, state: IDCState, y, y_d):
         """One sample: :meth:`step` on an :class:`IDCState`.
@@ -262,7 +284,12 @@ class IDCCore:
             correct=state.k >= 1,
             evaluation=state.evaluation,
         )
-        new = IDCState(res.z, res.P, res.x, res.u, state.k + 1, res.evaluation)
+        counts = state.counts.copy()
+        counts[..., 0] += res.lost
+        if res.correction is not None:
+            counts[..., 1] += res.correction.skipped
+        counts[..., 2] += res.repaired
+        new = IDCState(res.z, res.P, res.x, res.u, state.k + 1, counts, res.evaluation)
         innovation = None if res.correction is None else res.correction.innovation
         trace_P = np.trace(res.P, axis1=-2, axis2=-1)
         return res.u, new, Diagnostics(trace_P, innovation)
@@ -299,6 +326,13 @@ class DualIDCController(ct.NonlinearIOSystem):
     u_max : float, optional
         Actuator bound: the law's output is clipped to |u_i| <= u_max and
         the estimator learns from the clipped input. Default: no bound.
+    valid_input : bool
+        Add an input ``valid``: 1 when y_k is good, 0 when the sample was
+        lost (inside ``ct.interconnect`` a NaN cannot mark it: the
+        fixed-point search never settles on NaN). On a lost sample the
+        correction is skipped (z_hat keeps its prediction, P grows by
+        Q_rho), the law acts on the last good regressor, and ``n_lost``
+        counts it. Natively, NaN or inf in y_k means the same.
     dt : float
         Sampling period (s).
     name : str, optional
@@ -308,9 +342,12 @@ class DualIDCController(ct.NonlinearIOSystem):
     -----
     Inputs are ``y[i]`` (the plant output y_k) and ``r[i]`` (the reference
     one step ahead, y_d,k+1); outputs ``u[i]``. The state is
-    ``[z_hat (N), P (N*N, row-major), x (s (n + p)), u_prev (s), k]``: the
-    weight estimate z_{k|k-1}, its covariance, the regressor x_{k-1}, the
-    applied input u_{k-1} and the number of steps taken.
+    ``[z_hat (N), P (N*N, row-major), x (s (n + p)), u_prev (s), k,
+    n_lost, n_skipped, n_repaired]``: the weight estimate z_{k|k-1}, its
+    covariance, the regressor x_{k-1}, the applied input u_{k-1}, the
+    number of steps taken, and counters of lost samples, skipped
+    corrections (lost samples or a singular P_yy) and repaired covariances
+    (P no longer positive definite: symmetrised, eigenvalues clipped).
 
     python-control evaluates output functions several times per step (its
     fixed-point search over the interconnection); results are memoised per
@@ -351,6 +388,7 @@ class DualIDCController(ct.NonlinearIOSystem):
         beta: float = 2.0,
         kappa: float | None = None,
         u_max: float | None = None,
+        valid_input: bool = False,
         dt: float = 0.02,
         name: str | None = "ctrl",
     ):
@@ -368,15 +406,13 @@ class DualIDCController(ct.NonlinearIOSystem):
         Q2 = PRESET["Q2"] * np.eye(s) if Q2 is None else Q2
         Q3 = Q3m if Q3 is None else Q3
         q1, q2, q3 = validate_weighting(Q1, Q2, Q3, s, owner)
-        R = check_matrix(
-            PRESET["R"] * np.eye(s) if R is None else R, (s, s), "R", owner
-        )
+        R = check_covariance(PRESET["R"] * np.eye(s) if R is None else R, s, "R", owner)
         Q_rho = PRESET["Q_rho"] * np.eye(N) if Q_rho is None else Q_rho
-        Q_rho = check_matrix(Q_rho, (N, N), "Q_rho", owner)
+        Q_rho = check_covariance(Q_rho, N, "Q_rho", owner, definite=False)
         if not np.any(Q_rho - np.diag(np.diag(Q_rho))):
             Q_rho = np.diag(Q_rho).copy()  # diagonal: add it to diag(P) only
-        self.P0 = check_matrix(
-            PRESET["P0"] * np.eye(N) if P0 is None else P0, (N, N), "P0", owner
+        self.P0 = check_covariance(
+            PRESET["P0"] * np.eye(N) if P0 is None else P0, N, "P0", owner
         )
         if u_max is not None:
             u_max = check_positive_real(u_max, "u_max", owner)
@@ -395,12 +431,18 @@ class DualIDCController(ct.NonlinearIOSystem):
             + [f"P[{i},{j}]" for i in range(N) for j in range(N)]
             + [f"x[{i}]" for i in range(dx)]
             + [f"u_prev[{i}]" for i in range(s)]
-            + ["k"]
+            + ["k", "n_lost", "n_skipped", "n_repaired"]
         )
+        if not isinstance(valid_input, bool):
+            raise parameter_error(
+                "valid_input", owner, "be True or False", valid_input, TypeError
+            )
+        self.valid_input = valid_input
+        inputs = [f"y[{i}]" for i in range(s)] + [f"r[{i}]" for i in range(s)]
         super().__init__(
             self._update,
             self._output,
-            inputs=[f"y[{i}]" for i in range(s)] + [f"r[{i}]" for i in range(s)],
+            inputs=inputs + (["valid"] if valid_input else []),
             outputs=[f"u[{i}]" for i in range(s)],
             states=states,
             dt=check_positive_real(dt, "dt", owner),
@@ -413,17 +455,32 @@ class DualIDCController(ct.NonlinearIOSystem):
         return NetworkLayout(s, n, p, hidden_f, hidden_g).n_weights
 
     # -- state vector -----------------------------------------------------
-    def pack(self, z, P, x, u_prev, k) -> np.ndarray:
-        """Flatten (z_hat, P, x_{k-1}, u_{k-1}, k) into the state vector."""
-        return np.concatenate([z, P.reshape(-1), x, u_prev, [float(k)]])
+    def pack(self, state: IDCState) -> np.ndarray:
+        """Flatten an (unbatched) :class:`IDCState` into the state vector."""
+        return np.concatenate(
+            [
+                state.z,
+                state.P.reshape(-1),
+                state.x_prev,
+                state.u_prev,
+                [float(state.k)],
+                state.counts,
+            ]
+        )
 
-    def unpack(self, state):
-        """Split the state vector into (z_hat, P, x_{k-1}, u_{k-1}, k)."""
+    def unpack(self, vector) -> IDCState:
+        """Split the state vector into an :class:`IDCState` (views)."""
         N, s, dx = self.layout.n_weights, self.layout.s, self.layout.regressor.dim
-        state = np.asarray(state, dtype=float)
-        i = np.cumsum([N, N * N, dx, s])
-        P = state[i[0] : i[1]].reshape(N, N)
-        return state[: i[0]], P, state[i[1] : i[2]], state[i[2] : i[3]], state[i[3]]
+        v = np.asarray(vector, dtype=float)
+        i = np.cumsum([N, N * N, dx, s, 1])
+        return IDCState(
+            v[: i[0]],
+            v[i[0] : i[1]].reshape(N, N),
+            v[i[1] : i[2]],
+            v[i[2] : i[3]],
+            int(v[i[3]]),
+            v[i[4] :],
+        )
 
     def initial_weights(self, rng=None) -> np.ndarray:
         """Draw z_0 with i.i.d. U(-0.2, 0.2) elements (paper preset).
@@ -452,12 +509,11 @@ class DualIDCController(ct.NonlinearIOSystem):
         -------
         ndarray, shape (nstates,)
         """
-        N, s = self.layout.n_weights, self.layout.s
+        N = self.layout.n_weights
         if z0 is None:
             z0 = self.initial_weights(rng)
         z0 = check_matrix(z0, (N,), "z0", "DualIDCController.initial_state")
-        dx = self.layout.regressor.dim
-        return self.pack(z0, self.P0, np.zeros(dx), np.zeros(s), 0)
+        return self.pack(self.core.initial_state(z0, self.P0))
 
     # -- I/O system callbacks ---------------------------------------------
     @property
@@ -491,13 +547,13 @@ class DualIDCController(ct.NonlinearIOSystem):
         if result is not None:
             return result
         s = self.layout.s
-        z, P, x_prev, u_prev, k = self.unpack(state)
-        evaluation = self._evaluations.get(state.tobytes())
-        result = self.core.advance(
-            IDCState(z, P, x_prev, u_prev, int(k), evaluation),
-            inputs[:s],
-            inputs[s : 2 * s],
+        current = self.unpack(state)._replace(
+            evaluation=self._evaluations.get(state.tobytes())
         )
+        y = inputs[:s]
+        if self.valid_input and not inputs[2 * s] >= 0.5:
+            y = np.full(s, np.nan)  # the sample was lost
+        result = self.core.advance(current, y, inputs[s : 2 * s])
         self.n_evaluations += 1
         _remember(self._steps, key, result)
         return result
@@ -507,7 +563,7 @@ class DualIDCController(ct.NonlinearIOSystem):
 
     def _update(self, t, state, inputs, params):
         _, new, _ = self._advance(state, inputs)
-        new_state = self.pack(new.z, new.P, new.x_prev, new.u_prev, new.k)
+        new_state = self.pack(new)
         _remember(self._evaluations, new_state.tobytes(), new.evaluation)
         self.n_updates += 1
         return new_state

@@ -45,6 +45,8 @@ __all__ = [
     "ekf_correct",
     "measurement_jacobian",
     "predictive_update",
+    "repair_covariance",
+    "robust_sigma_factor",
     "sigma_factor",
     "sigma_points",
     "ut_mean",
@@ -255,13 +257,21 @@ class Correction:
     Pyy : ndarray, shape (..., s, s)
         Innovation covariance.
     K : ndarray, shape (..., N, s)
-        Kalman gain.
+        Kalman gain (zero where the correction was skipped).
+    lost : ndarray of bool, shape (...)
+        y_k was lost (NaN or inf): no correction.
+    skipped : ndarray of bool, shape (...)
+        No correction was made: y_k lost, P_yy not positive definite, or a
+        non-finite gain. There z_{k+1|k} = z_{k|k-1} and
+        P_{k+1|k} = P_{k|k-1} + Q_rho.
     """
 
     y_hat: np.ndarray
     innovation: np.ndarray
     Pyy: np.ndarray
     K: np.ndarray
+    lost: np.ndarray
+    skipped: np.ndarray
 
 
 def ut_correct(z, P, L, Y, y, R, Q_rho, weights: UTWeights):
@@ -322,9 +332,17 @@ def predictive_update(z, P, Pzy, Pyy, y, y_hat, Q_rho):
     -------
     z_next, P_next, info : as :func:`ut_correct`
     """
-    C = np.linalg.cholesky(Pyy)  # P_yy = C C'
-    K = Pzy @ np.linalg.inv(Pyy)  # K = P_zy P_yy^{-1} (P_yy is s x s)
+    lost = ~np.all(np.isfinite(y), axis=-1)
+    C, singular = _cholesky_flagged(Pyy)  # P_yy = C C'
+    Pyy_safe = np.where(singular[..., None, None], np.eye(Pyy.shape[-1]), Pyy)
+    K = Pzy @ np.linalg.inv(Pyy_safe)  # K = P_zy P_yy^{-1} (P_yy is s x s)
     innovation = y - y_hat  # i_k = y_k - y_{k|k-1}
+    skipped = lost | singular | ~np.all(np.isfinite(K), axis=(-2, -1))
+    if np.any(skipped):
+        # K = 0, i = 0 gives z_{k+1|k} = z and P_{k+1|k} = P + Q_rho below
+        K = np.where(skipped[..., None, None], 0.0, K)
+        innovation = np.where(skipped[..., None], 0.0, innovation)
+        C = np.where(skipped[..., None, None], 0.0, C)
     z_next = z + (K @ innovation[..., :, None])[..., 0]  # z_{k+1|k} = z + K i_k
     # P_{k+1|k} = P - K P_yy K' + Q_rho, with K P_yy K' = (K C)(K C)', whose
     # product is symmetric to the last bit, so P stays exactly symmetric.
@@ -336,7 +354,94 @@ def predictive_update(z, P, Pzy, Pyy, y, y_hat, Q_rho):
         P_next.reshape(*P_next.shape[:-2], n * n)[..., :: n + 1] += Q_rho
     else:
         P_next += Q_rho
-    return z_next, P_next, Correction(y_hat, innovation, Pyy, K)
+    return z_next, P_next, Correction(y_hat, innovation, Pyy, K, lost, skipped)
+
+
+def _cholesky_flagged(A):
+    """Lower Cholesky factors of a stack of small SPD matrices.
+
+    Returns ``(C, bad)``: where a matrix is not positive definite (or not
+    finite) ``bad`` is True and its C is the identity.
+    """
+    eye = np.eye(A.shape[-1])
+    try:
+        return np.linalg.cholesky(A), np.zeros(A.shape[:-2], dtype=bool)
+    except np.linalg.LinAlgError:
+        pass
+    flat = A.reshape(-1, *A.shape[-2:])
+    C = np.empty_like(flat)
+    bad = np.zeros(flat.shape[0], dtype=bool)
+    for i, mat in enumerate(flat):
+        try:
+            C[i] = np.linalg.cholesky(mat)
+        except np.linalg.LinAlgError:
+            C[i], bad[i] = eye, True
+    return C.reshape(A.shape), bad.reshape(A.shape[:-2])
+
+
+def repair_covariance(P: np.ndarray, floor: float = 1e-12) -> np.ndarray:
+    """Nearest-ish SPD matrix: symmetrise and clip eigenvalues at a floor.
+
+    Parameters
+    ----------
+    P : ndarray, shape (N, N)
+        A covariance that lost positive definiteness (finite entries).
+    floor : float
+        Relative floor: eigenvalues below ``floor * max(1, max |lambda|)``
+        are raised to it.
+
+    Returns
+    -------
+    ndarray, shape (N, N)
+    """
+    S = 0.5 * (P + P.T)
+    lam, V = np.linalg.eigh(S)
+    lam = np.maximum(lam, floor * max(1.0, float(np.abs(lam).max())))
+    out = (V * lam) @ V.T
+    return 0.5 * (out + out.T)
+
+
+def robust_sigma_factor(P: np.ndarray):
+    """:func:`sigma_factor` that repairs, rather than rejects, a bad P.
+
+    A covariance that is not positive definite (rounding over long runs)
+    is replaced by :func:`repair_covariance`; one with non-finite entries
+    by the identity scaled to its finite diagonal (a last resort that keeps
+    NaN out of the estimator). Nothing is raised.
+
+    Returns
+    -------
+    L, U : ndarray, shape (..., N, N)
+        As :func:`sigma_factor`, of the (repaired) P.
+    P : ndarray, shape (..., N, N)
+        P itself where it was fine, else its repair.
+    repaired : ndarray of bool, shape (...)
+    """
+    U = np.array(P, dtype=float, order="C", copy=True)
+    flat = U.reshape(-1, *U.shape[-2:])
+    repaired = np.zeros(flat.shape[0], dtype=bool)
+    fixed = {}
+    for i, mat in enumerate(flat):
+        _, info = dpotrf(mat.T, lower=1, clean=1, overwrite_a=1)
+        if info != 0:
+            repaired[i] = True
+            src = np.asarray(P).reshape(flat.shape)[i]
+            if np.all(np.isfinite(src)):
+                good = repair_covariance(src)
+            else:
+                d = np.diag(src)
+                d = d[np.isfinite(d) & (d > 0)]
+                good = (float(np.median(d)) if d.size else 1.0) * np.eye(src.shape[0])
+            fixed[i] = good
+            mat[...] = good
+            dpotrf(mat.T, lower=1, clean=1, overwrite_a=1)
+    if not fixed:
+        return np.swapaxes(U, -1, -2), U, P, repaired.reshape(U.shape[:-2])
+    P_out = np.array(P, dtype=float, copy=True)
+    P_flat = P_out.reshape(flat.shape)
+    for i, good in fixed.items():
+        P_flat[i] = good
+    return np.swapaxes(U, -1, -2), U, P_out, repaired.reshape(U.shape[:-2])
 
 
 def _identity(x, dt=None, **kwargs):
@@ -478,8 +583,9 @@ class PredictiveUKF(UnscentedKalmanFilter):
 
         Parameters
         ----------
-        z : ndarray, shape (dim_z,)
-            The measurement y_k.
+        z : ndarray, shape (dim_z,) or None
+            The measurement y_k. None, NaN or inf: the sample was lost, so
+            the correction is skipped (x kept, P + Q).
         R : ndarray, optional
             Overrides ``self.R`` for this call.
         UT : None
@@ -494,6 +600,8 @@ class PredictiveUKF(UnscentedKalmanFilter):
         """
         if UT is not None:
             raise parameter_error("UT", "PredictiveUKF.update", "be None", UT)
+        if z is None:  # filterpy's convention for a missing measurement
+            z = np.full(self._dim_z, np.nan)
         R = self.R if R is None else R
         if hx is None and self.layout is not None and self.hx is None:
             if self.sigma_F is None or u is None:
@@ -644,7 +752,9 @@ class PredictiveEKF(ExtendedKalmanFilter):
 
         Parameters
         ----------
-        z : ndarray, shape (dim_z,)
+        z : ndarray, shape (dim_z,) or None
+            The measurement y_k; None, NaN or inf mark a lost sample (the
+            correction is skipped: x kept, P + Q).
         HJacobian, Hx : callable, optional
             ``HJacobian(x, *args) -> (dim_z, dim_x)`` and
             ``Hx(x, *hx_args) -> (dim_z,)``, as in filterpy. Not needed
@@ -655,6 +765,8 @@ class PredictiveEKF(ExtendedKalmanFilter):
         u : ndarray, shape (dim_z,), optional
         """
         R = self.R if R is None else R
+        if z is None:  # filterpy's convention for a missing measurement
+            z = np.full(self.dim_z, np.nan)
         if HJacobian is None:
             if self.f is None or u is None:
                 raise parameter_error(

@@ -49,6 +49,10 @@ class Trial:
         tr P_{k+1|k} after step k.
     innovation : ndarray, shape (..., s, T)
         i_k (NaN at k = 0, where there is no correction).
+    final_state : object
+        The controller's policy state after the last sample (for the IDC
+        controller an ``IDCState``, whose ``counts`` hold the lost
+        samples, skipped corrections and repaired covariances).
     """
 
     t: np.ndarray
@@ -58,6 +62,7 @@ class Trial:
     cost: np.ndarray
     trace_P: np.ndarray
     innovation: np.ndarray
+    final_state: object = None
 
 
 def tracking_cost(y_d: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -120,7 +125,7 @@ def draw_trial_inputs(
 
 
 def run_closed_loop(
-    plant: AffinePlant, controller, y_d, noise, z0=None, x0=None
+    plant: AffinePlant, controller, y_d, noise, z0=None, x0=None, lost=None
 ) -> Trial:
     """Simulate plant and controller natively.
 
@@ -137,6 +142,9 @@ def run_closed_loop(
         Initial weight estimates (for learning controllers).
     x0 : ndarray, shape (..., s (n + p)), optional
         Initial plant regressor (default zeros: y_0 = 0).
+    lost : ndarray of bool, shape (..., T), optional
+        Samples whose measurement never reaches the controller: it sees
+        NaN for y_k there (the plant runs on; the cost uses the true y_k).
 
     Returns
     -------
@@ -144,6 +152,18 @@ def run_closed_loop(
     """
     s, n_steps = noise.shape[-2], noise.shape[-1]
     batch = noise.shape[:-2]
+    if not np.isclose(controller.dt, plant.dt, rtol=1e-12, atol=0):
+        raise ValueError(
+            "The 'controller' parameter of run_closed_loop must sample at the "
+            f"plant's dt = {plant.dt}. Got a controller with dt = {controller.dt} "
+            "instead."
+        )
+    if s != plant.s or controller.noutputs != plant.s:
+        raise ValueError(
+            "Incompatible dimensions of the 'noise' parameter of run_closed_loop; "
+            f"expected {plant.s} signals for the plant and controller but found "
+            f"{s} (controller outputs {controller.noutputs})."
+        )
     if y_d.shape != (s, n_steps + 1):
         raise ValueError(
             f"Incompatible dimensions of the 'y_d' parameter of run_closed_loop; "
@@ -158,7 +178,8 @@ def run_closed_loop(
     trace_P = np.full((*batch, n_steps), np.nan)
     for k in range(n_steps):
         y = plant.regressor.latest_output(x)
-        u, state, diag = policy.advance(state, y, y_d[:, k + 1])
+        seen = y if lost is None else np.where(lost[..., k, None], np.nan, y)
+        u, state, diag = policy.advance(state, seen, y_d[:, k + 1])
         x = plant.step(x, u, noise[..., k])  # y_{k+1} by (1)
         ys[..., k], us[..., k] = y, u
         if diag.trace_P is not None:
@@ -167,7 +188,8 @@ def run_closed_loop(
             innovation[..., k] = diag.innovation
     t = controller.dt * np.arange(n_steps)
     ref = y_d[:, :n_steps]
-    return Trial(t, ys, us, ref, tracking_cost(ref, ys), trace_P, innovation)
+    cost = tracking_cost(ref, ys)
+    return Trial(t, ys, us, ref, cost, trace_P, innovation, state)
 
 
 def simulate(scenario: Scenario = PAPER, seed=0) -> Trial:

@@ -32,7 +32,7 @@ def test_public_types():
     assert isinstance(c, ct.NonlinearIOSystem) and c.isdtime()
     assert issubclass(da.PredictiveUKF, fk.UnscentedKalmanFilter)
     N = 65
-    assert c.nstates == N + N * N + 2 + 2 + 1
+    assert c.nstates == N + N * N + 2 + 2 + 1 + 3
     assert c.state_labels[N] == "P[0,0]" and c.state_labels[N + 1] == "P[0,1]"
     assert c.input_labels == ["y[0]", "y[1]", "r[0]", "r[1]"]
     assert c.output_labels == ["u[0]", "u[1]"]
@@ -42,10 +42,12 @@ def test_state_layout_roundtrip(rng):
     c = da.DualIDCController(2, 1, 0)
     z0 = rng.normal(size=65)
     x = c.initial_state(z0=z0)
-    z, P, xr, up, k = c.unpack(x)
-    np.testing.assert_array_equal(z, z0)
-    np.testing.assert_array_equal(P, np.eye(65))
-    assert k == 0 and not xr.any() and not up.any()
+    st = c.unpack(x)
+    np.testing.assert_array_equal(st.z, z0)
+    np.testing.assert_array_equal(st.P, np.eye(65))
+    assert st.k == 0 and not st.x_prev.any() and not st.u_prev.any()
+    assert not st.counts.any() and st.counts.shape == (3,)
+    np.testing.assert_array_equal(c.pack(st), x)
     # same seed, same z0: i.i.d. U(-0.2, 0.2)
     np.testing.assert_array_equal(c.initial_state(rng=5), c.initial_state(rng=5))
     zs = c.initial_weights(rng=1)
@@ -108,7 +110,7 @@ def test_input_bound_clips_and_estimator_sees_applied_input():
     y_d = sc.reference()
     u = ctrl.outfcn(0.0, state, np.r_[0.0, 0.0, y_d[:, 1]], {})
     new = ctrl.updfcn(0.0, state, np.r_[0.0, 0.0, y_d[:, 1]], {})
-    np.testing.assert_array_equal(ctrl.unpack(new)[3], u)
+    np.testing.assert_array_equal(ctrl.unpack(new).u_prev, u)
     unbounded = da.simulate(sc.with_(u_max=None), seed=2)
     assert np.abs(unbounded.u).max() > 0.3
 
