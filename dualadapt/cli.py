@@ -72,7 +72,7 @@ def _writable_dir(path: Path) -> str | None:
 
 def _build_parser() -> argparse.ArgumentParser:
     from . import montecarlo
-    from .montecarlo import CONTROLLERS
+    from .montecarlo import ALL_CONTROLLERS, CONTROLLERS
 
     parser = _Parser(
         prog="dualadapt",
@@ -98,7 +98,8 @@ def _build_parser() -> argparse.ArgumentParser:
     t1.add_argument(
         "--controllers",
         default=",".join(CONTROLLERS),
-        help=f"comma-separated list from {', '.join(CONTROLLERS)}",
+        help=f"comma-separated list from {', '.join(ALL_CONTROLLERS)} "
+        "(default: all but RLS-CE)",
     )
     t1.add_argument(
         "--square-hz",
@@ -137,7 +138,7 @@ def _table1(args, parser) -> int:
     from .scenarios import PAPER
 
     names = [c.strip() for c in args.controllers.split(",") if c.strip()]
-    known = list(montecarlo.CONTROLLERS)
+    known = list(montecarlo.ALL_CONTROLLERS)
     unknown = [n for n in names if n not in known]
     if unknown or not names:
         bad = repr(unknown[0]) if unknown else "(none given)"

@@ -25,11 +25,12 @@ import numpy as np
 from scipy import stats
 
 from ._validation import check_positive_int, parameter_error
-from .baselines import KnownModelController
+from .baselines import KnownModelController, RLSCEController
 from .scenarios import PAPER, Scenario
 from .simulate import run_closed_loop, scenario_inputs
 
 __all__ = [
+    "ALL_CONTROLLERS",
     "CONTROLLERS",
     "PAPER_TABLE1",
     "Table1Result",
@@ -51,8 +52,12 @@ PAPER_TABLE1 = {
     "UKF-Dual": (11.76, 13.62, 55.67),
 }
 
-#: Controllers `run_table1` knows, in table order.
+#: The default table: the paper's six rows and the known-model lower bound.
 CONTROLLERS = (*PAPER_TABLE1, "Known-model")
+
+#: Every controller `run_table1` can run, in table order. RLS-CE is the
+#: classical certainty-equivalence adaptive controller (RLS on an ARX model).
+ALL_CONTROLLERS = (*CONTROLLERS, "RLS-CE")
 
 #: Paired comparisons reported beside the table (first is expected better).
 PAIRS = (
@@ -65,6 +70,7 @@ PAIRS = (
     ("UKF-Dual", "EKF-Dual"),
     ("UKF-Cautious", "EKF-Cautious"),
     ("UKF-HCE", "EKF-HCE"),
+    ("UKF-Dual", "RLS-CE"),
 )
 
 #: Trials per unit: small enough that a batch's covariances stay in cache.
@@ -82,18 +88,32 @@ def build_controller(name: str, scenario: Scenario):
     Parameters
     ----------
     name : str
-        One of :data:`CONTROLLERS`, e.g. ``"UKF-Dual"``.
+        One of :data:`ALL_CONTROLLERS`, e.g. ``"UKF-Dual"``.
     scenario : Scenario
         Supplies Q1, Q2, R, the input bound and the UT settings.
     """
+    eye = np.eye(scenario.s)
     if name == "Known-model":
-        Q1, Q2 = scenario.q1 * np.eye(scenario.s), scenario.q2 * np.eye(scenario.s)
         return KnownModelController(
-            scenario.plant(), Q1=Q1, Q2=Q2, u_max=scenario.u_max
+            scenario.plant(),
+            Q1=scenario.q1 * eye,
+            Q2=scenario.q2 * eye,
+            u_max=scenario.u_max,
+        )
+    if name == "RLS-CE":
+        return RLSCEController(
+            scenario.s,
+            1,
+            0,
+            Q1=scenario.q1 * eye,
+            Q2=scenario.q2 * eye,
+            R=scenario.r * eye,
+            u_max=scenario.u_max,
+            dt=scenario.dt,
         )
     if name not in PAPER_TABLE1:
         raise parameter_error(
-            "controllers", "run_table1", f"be among {list(CONTROLLERS)}", name
+            "controllers", "run_table1", f"be among {list(ALL_CONTROLLERS)}", name
         )
     estimator, mode = name.split("-")
     return scenario.with_(estimator=estimator.lower(), mode=mode.lower()).controller()
@@ -366,7 +386,7 @@ def run_table1(
     jobs : int, optional
         Worker processes (default: the cores available).
     controllers : sequence of str, optional
-        Names from :data:`CONTROLLERS` (default: all of them).
+        Names from :data:`ALL_CONTROLLERS` (default: :data:`CONTROLLERS`).
     scenario : Scenario
         The experiment (default: the paper preset).
     out : path, optional
@@ -406,9 +426,9 @@ def run_table1(
             "controllers", owner, "name at least one controller", controllers
         )
     for name in controllers:
-        if name not in CONTROLLERS:
+        if name not in ALL_CONTROLLERS:
             raise parameter_error(
-                "controllers", owner, f"be among {list(CONTROLLERS)}", name
+                "controllers", owner, f"be among {list(ALL_CONTROLLERS)}", name
             )
     if len(set(controllers)) != len(controllers):
         raise parameter_error(

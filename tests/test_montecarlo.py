@@ -215,3 +215,14 @@ def test_cli_bad_arguments_exit_2_with_one_line(args, message):
     assert res.returncode == 2
     assert message in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
+
+
+def test_rls_ce_runs_in_the_table_on_the_same_trials():
+    res = mc.run_table1(4, controllers=["RLS-CE", "UKF-Dual"], scenario=SHORT, jobs=1)
+    plant = SHORT.plant()
+    ctrl = mc.build_controller("RLS-CE", SHORT)
+    for i in range(4):
+        _, noise = da.scenario_inputs(SHORT, mc.trial_seed(0, i), 1)
+        alone = da.run_closed_loop(plant, ctrl, SHORT.reference(), noise)
+        assert res.costs["RLS-CE"][i] == pytest.approx(float(alone.cost), rel=1e-9)
+    assert any(p["b"] == "RLS-CE" for p in res.pairs)
