@@ -16,24 +16,24 @@ batched ``policy`` for the native simulation (``advance(state, y, y_d)``).
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import control as ct
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
 from ._validation import (
+    check_covariance,
     check_matrix,
     check_positive_int,
     check_positive_real,
     parameter_error,
 )
 from .affine import RegressorLayout
-from .controller import PRESET, Diagnostics, _remember
+from .controller import PRESET, Diagnostics
 from .estimators import ekf_correct
 from .idc import idc_solve, validate_weighting
+from .iosystem import PolicyIOSystem
 from .plants import AffinePlant
 
 __all__ = [
@@ -77,7 +77,7 @@ class _KnownModelPolicy:
         return u, KnownModelState(x, u), Diagnostics(None, None)
 
 
-class KnownModelController(ct.NonlinearIOSystem):
+class KnownModelController(PolicyIOSystem):
     """The IDC law with the plant's true f and G (lower bound on C).
 
     Parameters
@@ -111,22 +111,14 @@ class KnownModelController(ct.NonlinearIOSystem):
         if u_max is not None:
             u_max = check_positive_real(u_max, "u_max", owner)
         self.regressor: RegressorLayout = plant.regressor
-        self._policy = _KnownModelPolicy(plant, q1, q2, u_max)
         dx = self.regressor.dim
         super().__init__(
-            self._update,
-            self._output,
-            inputs=[f"y[{i}]" for i in range(s)] + [f"r[{i}]" for i in range(s)],
-            outputs=[f"u[{i}]" for i in range(s)],
+            _KnownModelPolicy(plant, q1, q2, u_max),
+            s=s,
             states=[f"x[{i}]" for i in range(dx)] + [f"u_prev[{i}]" for i in range(s)],
             dt=plant.dt,
             name=name,
         )
-
-    @property
-    def policy(self):
-        """The batched step the native simulation runs."""
-        return self._policy
 
     def initial_policy_state(self, z0=None, batch_shape=None) -> KnownModelState:
         """Zero history; ``z0`` only fixes the batch shape (it has no weights)."""
@@ -139,19 +131,14 @@ class KnownModelController(ct.NonlinearIOSystem):
         """Zero history (``rng`` is accepted for symmetry and unused)."""
         return np.zeros(self.nstates)
 
-    def _split(self, state, inputs):
-        dx, s = self.regressor.dim, self.regressor.s
-        st = KnownModelState(
-            np.asarray(state[:dx], float), np.asarray(state[dx:], float)
-        )
-        return st, np.asarray(inputs[:s], float), np.asarray(inputs[s : 2 * s], float)
+    def pack(self, state: KnownModelState) -> np.ndarray:
+        """Flatten a :class:`KnownModelState` into the state vector."""
+        return np.concatenate([state.x_prev, state.u_prev])
 
-    def _output(self, t, state, inputs, params):
-        return self._policy.advance(*self._split(state, inputs))[0]
-
-    def _update(self, t, state, inputs, params):
-        _, new, _ = self._policy.advance(*self._split(state, inputs))
-        return np.concatenate([new.x_prev, new.u_prev])
+    def unpack(self, vector) -> KnownModelState:
+        """Split the state vector into a :class:`KnownModelState`."""
+        v = np.asarray(vector, dtype=float)
+        return KnownModelState(v[: self.regressor.dim], v[self.regressor.dim :])
 
 
 # -- classical certainty-equivalence adaptive control (RLS on an ARX model) --
@@ -451,7 +438,7 @@ class RLSCEPolicy:
         return u, new, Diagnostics(np.trace(P, axis1=-2, axis2=-1), innovation)
 
 
-class RLSCEController(ct.NonlinearIOSystem):
+class RLSCEController(PolicyIOSystem):
     """Classical certainty-equivalence adaptive controller (RLS on ARX).
 
     The plant is modelled as the linear ARX system
@@ -549,28 +536,19 @@ class RLSCEController(ct.NonlinearIOSystem):
         Q2 = PRESET["Q2"] * np.eye(s) if Q2 is None else Q2
         q1, q2, _ = validate_weighting(Q1, Q2, -np.asarray(Q1, float), s, owner)
         R = PRESET["R"] * np.eye(s) if R is None else R
-        R = check_matrix(R, (s, s), "R", owner)
+        R = check_covariance(R, s, "R", owner)
         nd = self.n_params
-        P0 = check_matrix(
-            RLS_PRESET["P0"] * np.eye(nd) if P0 is None else P0, (nd, nd), "P0", owner
+        P0 = check_covariance(
+            RLS_PRESET["P0"] * np.eye(nd) if P0 is None else P0, nd, "P0", owner
         )
         Q_theta = RLS_PRESET["Q_theta"] * np.eye(nd) if Q_theta is None else Q_theta
-        Q_theta = check_matrix(Q_theta, (nd, nd), "Q_theta", owner)
-        _check_covariance(R, "R", owner, definite=True)
-        _check_covariance(P0, "P0", owner, definite=True)
-        _check_covariance(Q_theta, "Q_theta", owner, definite=False)
+        Q_theta = check_covariance(Q_theta, nd, "Q_theta", owner, definite=False)
         if theta0 is None:
             theta0 = np.zeros((s, d))
             theta0[:, dx : dx + s] = np.eye(s)  # B_0 = I
         theta0 = check_matrix(np.ravel(theta0), (nd,), "theta0", owner)
         if u_max is not None:
             u_max = check_positive_real(u_max, "u_max", owner)
-        self._policy = RLSCEPolicy(
-            self.regressor, q1, q2, R, Q_theta, P0, theta0, u_max
-        )
-        self._steps: OrderedDict = OrderedDict()
-        self.n_updates = 0  # committed steps (state updates)
-        self.n_evaluations = 0  # distinct (state, input) steps computed
         states = (
             [f"theta[{i}]" for i in range(nd)]
             + [f"P[{i},{j}]" for i in range(nd) for j in range(nd)]
@@ -579,19 +557,12 @@ class RLSCEController(ct.NonlinearIOSystem):
             + ["k"]
         )
         super().__init__(
-            self._update,
-            self._output,
-            inputs=[f"y[{i}]" for i in range(s)] + [f"r[{i}]" for i in range(s)],
-            outputs=[f"u[{i}]" for i in range(s)],
+            RLSCEPolicy(self.regressor, q1, q2, R, Q_theta, P0, theta0, u_max),
+            s=s,
             states=states,
             dt=check_positive_real(dt, "dt", owner),
             name=name,
         )
-
-    @property
-    def policy(self) -> RLSCEPolicy:
-        """The batched step the native simulation runs."""
-        return self._policy
 
     def initial_policy_state(self, z0=None, batch_shape=None) -> RLSState:
         """Batched :class:`RLSState` at k = 0.
@@ -603,8 +574,7 @@ class RLSCEController(ct.NonlinearIOSystem):
 
     def initial_state(self, rng=None) -> np.ndarray:
         """State vector at k = 0 (``rng`` accepted for symmetry, unused)."""
-        st = self._policy.initial_policy_state()
-        return self.pack(st.theta, st.P, st.x_prev, st.u_prev, st.k)
+        return self.pack(self._policy.initial_policy_state())
 
     def estimator(self) -> RLSFilter:
         """A fresh :class:`RLSFilter` (filterpy) with this controller's prior."""
@@ -613,9 +583,11 @@ class RLSCEController(ct.NonlinearIOSystem):
             s, self.n_params // s, x=pol.theta0, P=pol.P0, R=pol.R, Q=pol.Q_theta
         )
 
-    def pack(self, theta, P, x, u_prev, k) -> np.ndarray:
-        """Flatten (theta, P, x_{k-1}, u_{k-1}, k) into the state vector."""
-        return np.concatenate([theta, P.reshape(-1), x, u_prev, [float(k)]])
+    def pack(self, state: RLSState) -> np.ndarray:
+        """Flatten an (unbatched) :class:`RLSState` into the state vector."""
+        return np.concatenate(
+            [state.theta, state.P.reshape(-1), state.x_prev, state.u_prev, [state.k]]
+        )
 
     def unpack(self, state) -> RLSState:
         """Split the state vector into an :class:`RLSState`."""
@@ -629,33 +601,3 @@ class RLSCEController(ct.NonlinearIOSystem):
             state[i[2] : i[3]],
             int(state[i[3]]),
         )
-
-    def _advance(self, state, inputs):
-        state = np.ascontiguousarray(state, dtype=float)
-        inputs = np.ascontiguousarray(inputs, dtype=float)
-        key = state.tobytes() + inputs.tobytes()
-        result = self._steps.get(key)
-        if result is None:
-            s = self.regressor.s
-            result = self._policy.advance(
-                self.unpack(state), inputs[:s], inputs[s : 2 * s]
-            )
-            self.n_evaluations += 1
-            _remember(self._steps, key, result)
-        return result
-
-    def _output(self, t, state, inputs, params):
-        return self._advance(state, inputs)[0]
-
-    def _update(self, t, state, inputs, params):
-        _, new, _ = self._advance(state, inputs)
-        self.n_updates += 1
-        return self.pack(new.theta, new.P, new.x_prev, new.u_prev, new.k)
-
-
-def _check_covariance(M, name: str, owner: str, *, definite: bool) -> None:
-    """Symmetric and positive (semi)definite, else the parameter error."""
-    eig = np.linalg.eigvalsh(0.5 * (M + M.T)) if np.allclose(M, M.T) else None
-    if eig is None or (eig.min() <= 0 if definite else eig.min() < -1e-12):
-        kind = "positive definite" if definite else "positive semidefinite"
-        raise parameter_error(name, owner, f"be symmetric {kind}", M)

@@ -16,7 +16,6 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import control as ct
 import numpy as np
 
 from ._validation import (
@@ -41,6 +40,7 @@ from .idc import (
     ut_control_law,
     validate_weighting,
 )
+from .iosystem import PolicyIOSystem, _remember
 from .networks import NetworkLayout
 
 __all__ = ["Diagnostics", "DualIDCController", "IDCCore", "IDCState", "StepResult"]
@@ -295,7 +295,7 @@ class IDCCore:
         return res.u, new, Diagnostics(trace_P, innovation)
 
 
-class DualIDCController(ct.NonlinearIOSystem):
+class DualIDCController(PolicyIOSystem):
     """Dual adaptive neuro-controller (Theorem 1) as a discrete I/O system.
 
     Parameters
@@ -420,9 +420,6 @@ class DualIDCController(ct.NonlinearIOSystem):
         self.core = IDCCore(
             self.layout, estimator, q1, q2, q3, R, Q_rho, weights, u_max
         )
-        self.n_updates = 0  # committed steps (state updates)
-        self.n_evaluations = 0  # distinct (state, input) steps computed
-        self._steps: OrderedDict = OrderedDict()
         self._evaluations: OrderedDict = OrderedDict()
 
         dx = self.layout.regressor.dim
@@ -438,15 +435,13 @@ class DualIDCController(ct.NonlinearIOSystem):
                 "valid_input", owner, "be True or False", valid_input, TypeError
             )
         self.valid_input = valid_input
-        inputs = [f"y[{i}]" for i in range(s)] + [f"r[{i}]" for i in range(s)]
         super().__init__(
-            self._update,
-            self._output,
-            inputs=inputs + (["valid"] if valid_input else []),
-            outputs=[f"u[{i}]" for i in range(s)],
+            self.core,
+            s=s,
             states=states,
             dt=check_positive_real(dt, "dt", owner),
             name=name,
+            extra_inputs=["valid"] if valid_input else [],
         )
 
     @staticmethod
@@ -516,11 +511,6 @@ class DualIDCController(ct.NonlinearIOSystem):
         return self.pack(self.core.initial_state(z0, self.P0))
 
     # -- I/O system callbacks ---------------------------------------------
-    @property
-    def policy(self) -> IDCCore:
-        """The batched step the native simulation runs."""
-        return self.core
-
     def initial_policy_state(self, z0: np.ndarray, batch_shape=None) -> IDCState:
         """Batched :class:`IDCState` at k = 0 for z0 of shape (..., N).
 
@@ -539,38 +529,16 @@ class DualIDCController(ct.NonlinearIOSystem):
             )
         return self.core.initial_state(z0, self.P0)
 
-    def _advance(self, state, inputs):
-        state = np.ascontiguousarray(state, dtype=float)
-        inputs = np.ascontiguousarray(inputs, dtype=float)
-        key = state.tobytes() + inputs.tobytes()
-        result = self._steps.get(key)
-        if result is not None:
-            return result
-        s = self.layout.s
-        current = self.unpack(state)._replace(
-            evaluation=self._evaluations.get(state.tobytes())
-        )
-        y = inputs[:s]
-        if self.valid_input and not inputs[2 * s] >= 0.5:
-            y = np.full(s, np.nan)  # the sample was lost
-        result = self.core.advance(current, y, inputs[s : 2 * s])
-        self.n_evaluations += 1
-        _remember(self._steps, key, result)
-        return result
+    def policy_inputs(self, inputs):
+        """(y_k, y_d,k+1); y_k is NaN (lost) where the ``valid`` input is 0."""
+        y, y_d = super().policy_inputs(inputs)
+        if self.valid_input and not inputs[2 * self.layout.s] >= 0.5:
+            y = np.full(self.layout.s, np.nan)  # the sample was lost
+        return y, y_d
 
-    def _output(self, t, state, inputs, params):
-        return self._advance(state, inputs)[0]
+    def recall(self, state: IDCState, vector) -> IDCState:
+        """Reuse the network evaluation made when this state was created."""
+        return state._replace(evaluation=self._evaluations.get(vector.tobytes()))
 
-    def _update(self, t, state, inputs, params):
-        _, new, _ = self._advance(state, inputs)
-        new_state = self.pack(new)
-        _remember(self._evaluations, new_state.tobytes(), new.evaluation)
-        self.n_updates += 1
-        return new_state
-
-
-def _remember(cache: OrderedDict, key, value, size: int = 8) -> None:
-    cache[key] = value
-    cache.move_to_end(key)
-    while len(cache) > size:
-        cache.popitem(last=False)
+    def committed(self, vector, state: IDCState) -> None:
+        _remember(self._evaluations, vector.tobytes(), state.evaluation)

@@ -448,6 +448,22 @@ def _identity(x, dt=None, **kwargs):
     return x
 
 
+def _set_filter_arrays(filt, owner, dim_x, dim_z, layout, x, P, R, Q) -> None:
+    """Check and set a predictive filter's layout, x, P, R and Q."""
+    if layout is not None and (layout.n_weights, layout.s) != (dim_x, dim_z):
+        raise parameter_error(
+            "layout",
+            owner,
+            f"have N = dim_x = {dim_x} weights and s = dim_z = {dim_z}",
+            layout,
+        )
+    filt.layout = layout
+    filt.x = check_matrix(x, (dim_x,), "x", owner)
+    filt.P = check_matrix(P, (dim_x, dim_x), "P", owner)
+    filt.R = check_matrix(R, (dim_z, dim_z), "R", owner)
+    filt.Q = check_matrix(Q, (dim_x, dim_x), "Q", owner)
+
+
 class PredictiveUKF(UnscentedKalmanFilter):
     """filterpy's UKF in the predictive form of Section III-A.
 
@@ -524,18 +540,7 @@ class PredictiveUKF(UnscentedKalmanFilter):
             raise parameter_error(
                 "hx", owner, "be given when layout is None", hx, TypeError
             )
-        if layout is not None and (layout.n_weights, layout.s) != (dim_x, dim_z):
-            raise parameter_error(
-                "layout",
-                owner,
-                f"have N = dim_x = {dim_x} weights and s = dim_z = {dim_z}",
-                layout,
-            )
-        self.layout = layout
-        self.x = check_matrix(x, (dim_x,), "x", owner)
-        self.P = check_matrix(P, (dim_x, dim_x), "P", owner)
-        self.R = check_matrix(R, (dim_z, dim_z), "R", owner)
-        self.Q = check_matrix(Q, (dim_x, dim_x), "Q", owner)
+        _set_filter_arrays(self, owner, dim_x, dim_z, layout, x, P, R, Q)
         self.sigma_F = self.sigma_G = None
         self.compute_sigma_points()
 
@@ -706,18 +711,7 @@ class PredictiveEKF(ExtendedKalmanFilter):
         check_positive_int(dim_x, "dim_x", owner)
         check_positive_int(dim_z, "dim_z", owner)
         super().__init__(dim_x, dim_z)
-        if layout is not None and (layout.n_weights, layout.s) != (dim_x, dim_z):
-            raise parameter_error(
-                "layout",
-                owner,
-                f"have N = dim_x = {dim_x} weights and s = dim_z = {dim_z}",
-                layout,
-            )
-        self.layout = layout
-        self.x = check_matrix(x, (dim_x,), "x", owner)
-        self.P = check_matrix(P, (dim_x, dim_x), "P", owner)
-        self.R = check_matrix(R, (dim_z, dim_z), "R", owner)
-        self.Q = check_matrix(Q, (dim_x, dim_x), "Q", owner)
+        _set_filter_arrays(self, owner, dim_x, dim_z, layout, x, P, R, Q)
         self.f = self.G = self.A = self.C = None
 
     def predict(self, u=0) -> None:

@@ -173,7 +173,7 @@ def test_python_control_loop_equals_native():
     seen, advance = [], ctrl.policy.advance
 
     def counting_advance(state, y, y_d):
-        seen.append(ctrl.pack(*state).tobytes() + y.tobytes() + y_d.tobytes())
+        seen.append(ctrl.pack(state).tobytes() + y.tobytes() + y_d.tobytes())
         return advance(state, y, y_d)
 
     object.__setattr__(ctrl.policy, "advance", counting_advance)
@@ -271,15 +271,15 @@ def test_tracks_the_paper_plant():
         ),
         (
             {"P0": -np.eye(10)},
-            "'P0' parameter of RLSCEController must be symmetric positive definite",
+            "'P0' parameter of RLSCEController must be positive definite \\(all",
         ),
         (
             {"Q_theta": -np.eye(10)},
-            "'Q_theta' parameter of RLSCEController must be symmetric positive semidefinite",
+            "'Q_theta' parameter of RLSCEController must be positive semidefinite",
         ),
         (
             {"R": np.zeros((2, 2))},
-            "'R' parameter of RLSCEController must be symmetric positive definite",
+            "'R' parameter of RLSCEController must be positive definite",
         ),
         (
             {"theta0": np.zeros(9)},
