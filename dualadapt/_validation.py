@@ -29,7 +29,13 @@ def describe(value) -> str:
         if value.ndim == 2 and value.shape[0] == value.shape[1]:
             off = value - np.diag(np.diag(value))
             if value.size and not np.any(off):
-                return f"diag({np.round(np.diag(value), 6).tolist()})"
+                d = np.diag(value)
+                if d.size > 4:
+                    return (
+                        f"a diagonal {value.shape} matrix with diagonal in "
+                        f"[{d.min():.6g}, {d.max():.6g}]"
+                    )
+                return f"diag({np.round(d, 6).tolist()})"
         if value.size > 8:
             return f"an array of shape {value.shape}"
         return f"array {np.round(value, 6).tolist()} of shape {value.shape}"
