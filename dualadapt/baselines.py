@@ -57,6 +57,12 @@ __all__ = [
 RLS_PRESET = {"P0": 1.0, "Q_theta": 1e-2}
 
 
+def _batch_of(z0, batch_shape) -> tuple:
+    """Batch shape of a controller without network weights: z0's, if given."""
+    batch = batch_shape if z0 is None else np.shape(z0)[:-1]
+    return () if batch is None else tuple(batch)
+
+
 class KnownModelState(NamedTuple):
     """Regressor x_{k-1} (..., s (n + p)) and applied input u_{k-1} (..., s)."""
 
@@ -122,8 +128,7 @@ class KnownModelController(PolicyIOSystem):
 
     def initial_policy_state(self, z0=None, batch_shape=None) -> KnownModelState:
         """Zero history; ``z0`` only fixes the batch shape (it has no weights)."""
-        batch = batch_shape if z0 is None else np.shape(z0)[:-1]
-        batch = () if batch is None else tuple(batch)
+        batch = _batch_of(z0, batch_shape)
         s, dx = self.regressor.s, self.regressor.dim
         return KnownModelState(np.zeros((*batch, dx)), np.zeros((*batch, s)))
 
@@ -399,8 +404,7 @@ class RLSCEPolicy:
 
     def initial_policy_state(self, z0=None, batch_shape=None) -> RLSState:
         """theta_0, P_0 and zero history; ``z0`` only fixes the batch shape."""
-        batch = batch_shape if z0 is None else np.shape(z0)[:-1]
-        batch = () if batch is None else tuple(batch)
+        batch = _batch_of(z0, batch_shape)
         s, dx = self.regressor.s, self.regressor.dim
         theta = np.broadcast_to(self.theta0, (*batch, *self.theta0.shape)).copy()
         P = np.broadcast_to(self.P0, (*batch, *self.P0.shape)).copy()

@@ -158,18 +158,27 @@ def sigma_factor(P: np.ndarray):
     numpy.linalg.LinAlgError
         If P is not positive definite.
     """
-    # LAPACK's potrf straight on each matrix: numpy's batched cholesky
-    # spends as long again on copies around the same call. P is symmetric,
-    # so its C-ordered buffer read as Fortran order is P itself, and the
-    # lower factor in Fortran order is U = L' in C order.
-    U = np.array(P, dtype=float, order="C", copy=True)
-    for mat in U.reshape(-1, *U.shape[-2:]):
-        _, info = dpotrf(mat.T, lower=1, clean=1, overwrite_a=1)
-        if info != 0:
-            raise np.linalg.LinAlgError(
-                f"P is not positive definite (potrf info {info})"
-            )
+    U, failed = _potrf_upper(P)
+    if failed:
+        raise np.linalg.LinAlgError("P is not positive definite (potrf failed)")
     return np.swapaxes(U, -1, -2), U
+
+
+def _potrf_upper(P):
+    """U = L' (C order) of each matrix of P, and the indices that failed.
+
+    LAPACK's potrf straight on each matrix: numpy's batched cholesky spends
+    as long again on copies around the same call. P is symmetric, so its
+    C-ordered buffer read as Fortran order is P itself, and the lower factor
+    in Fortran order is U = L' in C order.
+    """
+    U = np.array(P, dtype=float, order="C", copy=True)
+    failed = [
+        i
+        for i, mat in enumerate(U.reshape(-1, *U.shape[-2:]))
+        if dpotrf(mat.T, lower=1, clean=1, overwrite_a=1)[1] != 0
+    ]
+    return U, failed
 
 
 def sigma_points(z: np.ndarray, P: np.ndarray, weights: UTWeights):
@@ -417,31 +426,26 @@ def robust_sigma_factor(P: np.ndarray):
         P itself where it was fine, else its repair.
     repaired : ndarray of bool, shape (...)
     """
-    U = np.array(P, dtype=float, order="C", copy=True)
-    flat = U.reshape(-1, *U.shape[-2:])
-    repaired = np.zeros(flat.shape[0], dtype=bool)
-    fixed = {}
-    for i, mat in enumerate(flat):
-        _, info = dpotrf(mat.T, lower=1, clean=1, overwrite_a=1)
-        if info != 0:
-            repaired[i] = True
-            src = np.asarray(P).reshape(flat.shape)[i]
-            if np.all(np.isfinite(src)):
-                good = repair_covariance(src)
-            else:
-                d = np.diag(src)
-                d = d[np.isfinite(d) & (d > 0)]
-                good = (float(np.median(d)) if d.size else 1.0) * np.eye(src.shape[0])
-            fixed[i] = good
-            mat[...] = good
-            dpotrf(mat.T, lower=1, clean=1, overwrite_a=1)
-    if not fixed:
-        return np.swapaxes(U, -1, -2), U, P, repaired.reshape(U.shape[:-2])
-    P_out = np.array(P, dtype=float, copy=True)
-    P_flat = P_out.reshape(flat.shape)
-    for i, good in fixed.items():
-        P_flat[i] = good
-    return np.swapaxes(U, -1, -2), U, P_out, repaired.reshape(U.shape[:-2])
+    U, failed = _potrf_upper(P)
+    repaired = np.zeros(U.shape[:-2], dtype=bool)
+    if not failed:
+        return np.swapaxes(U, -1, -2), U, P, repaired
+    P = np.array(P, dtype=float, copy=True)
+    P_flat, U_flat = P.reshape(-1, *P.shape[-2:]), U.reshape(-1, *U.shape[-2:])
+    for i in failed:
+        P_flat[i] = U_flat[i] = _repaired(P_flat[i])
+        dpotrf(U_flat[i].T, lower=1, clean=1, overwrite_a=1)
+    repaired.reshape(-1)[failed] = True
+    return np.swapaxes(U, -1, -2), U, P, repaired
+
+
+def _repaired(P: np.ndarray) -> np.ndarray:
+    """:func:`repair_covariance`, or a scaled identity if P is not finite."""
+    if np.all(np.isfinite(P)):
+        return repair_covariance(P)
+    d = np.diag(P)
+    d = d[np.isfinite(d) & (d > 0)]
+    return (float(np.median(d)) if d.size else 1.0) * np.eye(P.shape[0])
 
 
 def _identity(x, dt=None, **kwargs):
