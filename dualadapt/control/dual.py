@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numbers
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -246,8 +247,13 @@ class IDCCore:
         -------
         ndarray, shape (..., s)
         """
-        terms = self.estimator.law_terms(evaluation, self.q1 + self.q3)  # Q4
+        terms = self.estimator.law_terms(evaluation, self.q4)
         return bound_input(solve_law(terms, y_d, self.q1, self.q2), self.u_max)
+
+    @cached_property
+    def q4(self) -> np.ndarray:
+        """Diagonal of Q4 = Q1 + Q3, the weight of the caution terms (6)."""
+        return self.q1 + self.q3
 
     def step(self, z, P, x_prev, u_prev, y, y_d, *, correct=True, evaluation=None):
         """Advance the controller by one sample.
@@ -280,8 +286,8 @@ class IDCCore:
                 evaluation = self.evaluate(z, P, x_prev)[0]
             z, P, info = self.correct(z, P, evaluation, u_prev, y)
         x = self.layout.regressor.shift(x_prev, y, u_prev)  # x_k
-        lost = ~np.all(np.isfinite(y), axis=-1)
-        if np.any(lost):
+        lost = ~np.isfinite(y).all(axis=-1)
+        if lost.any():
             # a lost y_k cannot enter x_k: the law acts on the last good one
             x = np.where(lost[..., None], x_prev, x)
         evaluation, P, repaired = self.evaluate(z, P, x)
@@ -379,7 +385,7 @@ class IDCCore:
         counts[..., 2] += res.repaired
         new = IDCState(res.z, res.P, res.x, res.u, state.k + 1, counts, res.evaluation)
         innovation = None if res.correction is None else res.correction.innovation
-        trace_P = np.trace(self.estimator.covariance(res.P), axis1=-2, axis2=-1)
+        trace_P = self.estimator.covariance(res.P).trace(axis1=-2, axis2=-1)
         return res.u, new, Diagnostics(trace_P, innovation)
 
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from .. import preset
 from .._validation import check_diagonal, parameter_error
+from ..estimation.stacked import solve
 from ..estimation.unscented import UTWeights, ut_mean
 
 __all__ = [
@@ -172,12 +173,14 @@ def idc_solve(f_hat, G_hat, y_d, q1, q2, N_gg=None, kappa_gf=None) -> np.ndarray
     u : ndarray, shape (..., s)
     """
     GtQ1 = np.swapaxes(G_hat, -1, -2) * q1  # G' Q1
-    lhs = GtQ1 @ G_hat + np.diag(q2)  # G' Q1 G + Q2
+    lhs = GtQ1 @ G_hat  # G' Q1 G + Q2, Q2 added to the diagonal in place
+    s = lhs.shape[-1]
+    lhs.reshape(*lhs.shape[:-2], s * s)[..., :: s + 1] += q2
     rhs = (GtQ1 @ (y_d - f_hat)[..., :, None])[..., 0]  # G' Q1 (y_d - f)
     if N_gg is not None:
-        lhs = lhs + N_gg
-        rhs = rhs - kappa_gf
-    return np.linalg.solve(lhs, rhs[..., :, None])[..., 0]  # (11)
+        lhs += N_gg
+        rhs -= kappa_gf
+    return solve(lhs, rhs[..., :, None])[..., 0]  # (11)
 
 
 def _sigma_means(F, G, weights: UTWeights):
@@ -208,7 +211,7 @@ def ut_law_terms(F, G, q4, weights: UTWeights) -> LawTerms:
     """
     s, n_dev = F.shape[-1], F.shape[-2] - 1
     f_hat, dF, mF, G_hat, dG, mG = _sigma_means(F, G, weights)
-    if not np.any(q4):  # HCE: kappa_Gf and N_GG vanish
+    if not q4.any():  # HCE: kappa_Gf and N_GG vanish
         return LawTerms(f_hat, G_hat)
     # Stack (sigma point i, row l) so the sums over i and l in (12), (13)
     # are one matmul each; columns are the input index j.
@@ -279,7 +282,7 @@ def linearised_law_terms(f, G, A, C, P, q4) -> LawTerms:
     LawTerms
         f_hat = f, G_hat = G, and N, kappa (None when Q4 = 0).
     """
-    if not np.any(q4):  # HCE: no caution terms
+    if not q4.any():  # HCE: no caution terms
         return LawTerms(f, G)
     CP = C @ P[..., None, :, :]  # C_j P, shape (..., s_i, s_j, N)
     CPq = CP * q4[:, None, None]  # rows i weighted by Q4

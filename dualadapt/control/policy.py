@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import replace
+from functools import lru_cache
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import control as ct
@@ -94,10 +95,7 @@ class StateField(NamedTuple):
         base = self.label or self.attr
         if not self.shape:
             return [base]
-        return [
-            f"{base}[{','.join(str(i) for i in index)}]"
-            for index in np.ndindex(*self.shape)
-        ]
+        return list(_indexed_names(base, tuple(self.shape)))
 
     def group(self) -> str:
         """A short name for all elements: ``z_hat[0..64]``, ``P[0..64,0..64]``."""
@@ -105,6 +103,15 @@ class StateField(NamedTuple):
             return ", ".join(self.names())
         base = self.label or self.attr
         return f"{base}[{','.join(f'0..{n - 1}' for n in self.shape)}]"
+
+
+@lru_cache(maxsize=64)
+def _indexed_names(base: str, shape: tuple) -> tuple:
+    """``base[i,j,...]`` for every index of ``shape``, row-major (cached:
+    the 4,225 labels of a 65 x 65 P cost milliseconds per controller)."""
+    return tuple(
+        f"{base}[{','.join(str(i) for i in index)}]" for index in np.ndindex(*shape)
+    )
 
 
 @runtime_checkable

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg.lapack import dpotrf
 
+from .stacked import cholesky_lower
+
 __all__ = [
     "cholesky_flagged",
     "is_positive_definite",
@@ -163,17 +165,7 @@ def cholesky_flagged(A):
     C : ndarray, shape (..., s, s)
     bad : ndarray of bool, shape (...)
     """
-    eye = np.eye(A.shape[-1])
-    try:
-        return np.linalg.cholesky(A), np.zeros(A.shape[:-2], dtype=bool)
-    except np.linalg.LinAlgError:
-        pass
-    flat = A.reshape(-1, *A.shape[-2:])
-    C = np.empty_like(flat)
-    bad = np.zeros(flat.shape[0], dtype=bool)
-    for i, mat in enumerate(flat):
-        try:
-            C[i] = np.linalg.cholesky(mat)
-        except np.linalg.LinAlgError:
-            C[i], bad[i] = eye, True
-    return C.reshape(A.shape), bad.reshape(A.shape[:-2])
+    C, bad = cholesky_lower(A)
+    if bad.any():
+        C[bad] = np.eye(A.shape[-1])
+    return C, bad

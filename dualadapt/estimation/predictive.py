@@ -17,6 +17,7 @@ import numpy as np
 
 from .._validation import check_matrix, parameter_error
 from .covariance import cholesky_flagged
+from .stacked import inverse
 
 __all__ = ["Correction", "Gain", "kalman_gain", "predictive_update", "record_update"]
 
@@ -108,7 +109,7 @@ def kalman_gain(Pzy, Pyy, y, y_hat) -> Gain:
     C, singular = cholesky_flagged(Pyy)  # P_yy = C C'
     if singular.any():
         Pyy = np.where(singular[..., None, None], np.eye(Pyy.shape[-1]), Pyy)
-    K = Pzy @ np.linalg.inv(Pyy)  # K = P_zy P_yy^{-1} (P_yy is s x s)
+    K = Pzy @ inverse(Pyy)  # K = P_zy P_yy^{-1} (P_yy is s x s)
     innovation = y - y_hat  # i_k = y_k - y_{k|k-1}
     skipped = lost | singular | ~np.isfinite(K).all(axis=(-2, -1))
     if skipped.any():

@@ -25,6 +25,7 @@ large weight.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
@@ -102,20 +103,27 @@ class UTWeights:
         """lambda = alpha^2 (N + kappa) - N."""
         return self.alpha**2 * (self.n + self.kappa) - self.n
 
-    @property
+    @cached_property
     def gamma(self) -> float:
         """gamma = sqrt(N + lambda)."""
         return float(np.sqrt(self.alpha**2 * (self.n + self.kappa)))
 
-    @property
+    @cached_property
     def w(self) -> float:
         """W_m(i) = W_c(i) = 1 / (2 (N + lambda)) for i >= 2 (1-based)."""
         return 0.5 / (self.alpha**2 * (self.n + self.kappa))
 
-    @property
+    @cached_property
     def central_excess(self) -> float:
         """beta - alpha^2 = W_c(1) - W_m(1) - 1, the m m' coefficient."""
         return self.beta - self.alpha**2
+
+    @cached_property
+    def _ones(self) -> np.ndarray:
+        """A vector of 2N ones: the sums of :func:`ut_mean` as one BLAS product."""
+        ones = np.ones(2 * self.n)
+        ones.flags.writeable = False
+        return ones
 
     @property
     def Wm(self) -> np.ndarray:
@@ -181,11 +189,27 @@ def ut_mean(Y: np.ndarray, weights: UTWeights):
     m : ndarray, shape (..., d)
         w sum_i d_i, so that mean = Y_0 + m.
     """
-    dev = Y[..., 1:, :] - Y[..., :1, :]
+    dev = _deviations(Y)
     # w * sum_i d_i as a matrix product: a BLAS dot per column is ten times
     # faster than numpy's reduction over the short middle axis
-    m = weights.w * (np.ones(dev.shape[-2]) @ dev)
+    ones = weights._ones if dev.shape[-2] == 2 * weights.n else np.ones(dev.shape[-2])
+    m = weights.w * (ones @ dev)
     return Y[..., 0, :] + m, dev, m
+
+
+def _deviations(Y: np.ndarray) -> np.ndarray:
+    """d_i = Y_i - Y_0 for i >= 1, shape (..., 2N, d).
+
+    For a batch, one subtraction over each trial's flattened rows against
+    Y_0 tiled: the broadcast form runs numpy's inner loop over the short
+    last axis d and is four times slower. Both are the same subtractions.
+    """
+    n_dev, d = Y.shape[-2] - 1, Y.shape[-1]
+    batch = Y.shape[:-2]
+    if Y.ndim < 3 or Y[..., 0, 0].size == 1:
+        return Y[..., 1:, :] - Y[..., :1, :]
+    flat = Y[..., 1:, :].reshape(*batch, n_dev * d)
+    return (flat - np.tile(Y[..., 0, :], n_dev)).reshape(*batch, n_dev, d)
 
 
 def ut_cross(dev_a, m_a, dev_b, m_b, weights: UTWeights) -> np.ndarray:

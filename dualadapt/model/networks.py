@@ -41,7 +41,11 @@ def sigmoid(a: np.ndarray) -> np.ndarray:
     ndarray, shape (...)
         sigma(a), element-wise, in [0, 1].
     """
-    t = np.multiply(a, 0.5)
+    return _sigmoid_inplace(np.multiply(a, 0.5))
+
+
+def _sigmoid_inplace(t: np.ndarray) -> np.ndarray:
+    """sigma(2 t) computed in t's own memory: 0.5 + 0.5 tanh(t)."""
     np.tanh(t, out=t)
     t *= 0.5
     t += 0.5
@@ -235,16 +239,27 @@ class NetworkLayout:
         def layer(out_w, hid, out_dev, hid_dev, n_out, n_hid):
             m = hid_dev.shape[-2]
             # pre-activations at z + c D_i are hid' x~ + c hid_dev,i' x~,
-            # one matmul for all rows (Definition 2)
+            # one matmul for all rows (Definition 2), written straight into
+            # the (2M + 1)-row buffer the sigmoid then works in
             pre0 = (hid @ xt)[..., None, :, 0]  # (..., 1, L)
             hid_dev = np.ascontiguousarray(hid_dev).reshape(*batch, m * n_hid, la)
             pre_dev = scale * (hid_dev @ xt).reshape(*batch, m, n_hid)
-            phi = sigmoid(np.concatenate([pre0, pre0 + pre_dev, pre0 - pre_dev], -2))
+            points = np.broadcast_shapes(pre0.shape[:-2], pre_dev.shape[:-2])
+            half = np.empty((*points, 2 * m + 1, n_hid))
+            half[..., :1, :] = pre0
+            np.add(pre0, pre_dev, out=half[..., 1 : m + 1, :])
+            np.subtract(pre0, pre_dev, out=half[..., m + 1 :, :])
+            half *= 0.5
+            phi = _sigmoid_inplace(half)  # sigmoid of Definition 2
             # outputs (2), (3) at z + c D_i: (w + c w_dev,i) phi_i
             out = phi @ np.swapaxes(out_w, -1, -2)  # (..., 2M + 1, n_out)
-            phi_pm = np.stack([phi[..., 1 : m + 1, :], phi[..., m + 1 :, :]], -1)
+            # phi_pm[..., i, :, 0] = phi at z + c D_i, [..., 1] at z - c D_i
+            phi_pm = np.empty((*points, m, n_hid, 2))
+            phi_pm[..., 0] = phi[..., 1 : m + 1, :]
+            phi_pm[..., 1] = phi[..., m + 1 :, :]
             out_dev = out_dev.reshape(*batch, m, n_out, n_hid)
-            dev = scale * (out_dev @ phi_pm)  # (..., M, n_out, 2)
+            dev = out_dev @ phi_pm  # (..., M, n_out, 2)
+            dev *= scale
             out[..., 1 : m + 1, :] += dev[..., 0]
             out[..., m + 1 :, :] -= dev[..., 1]
             return out
@@ -254,10 +269,11 @@ class NetworkLayout:
             # rows n_q.. of an upper-triangular D are zero in q: f~ stays f~(z)
             nq, m = self.n_q, D.shape[-2]
             Fq = layer(w, a, D[..., :nq, :i0], D[..., :nq, i0:i1], s, lf)
-            same = np.broadcast_to(Fq[..., :1, :], (*Fq.shape[:-2], m - nq, s))
-            F = np.concatenate(
-                [Fq[..., : nq + 1, :], same, Fq[..., nq + 1 :, :], same], -2
-            )
+            F = np.empty((*Fq.shape[:-2], 2 * m + 1, s))
+            F[..., : nq + 1, :] = Fq[..., : nq + 1, :]
+            F[..., nq + 1 : m + 1, :] = Fq[..., :1, :]
+            F[..., m + 1 : m + 1 + nq, :] = Fq[..., nq + 1 :, :]
+            F[..., m + 1 + nq :, :] = Fq[..., :1, :]
         else:
             F = layer(w, a, D[..., :i0], D[..., i0:i1], s, lf)
         v = v.reshape(*v.shape[:-3], s * s, lg)

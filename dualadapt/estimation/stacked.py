@@ -1,0 +1,115 @@
+"""Solves, inverses and Cholesky factors of stacks of small matrices.
+
+``np.linalg.solve``, ``inv`` and ``cholesky`` are Python wrappers (argument
+conversion, dtype and shape checks, an ``errstate`` block) around the
+gufuncs of ``numpy.linalg._umath_linalg``. At the s x s sizes of the law
+(11) and the Kalman gain the wrapper costs about 3 us a call, three times
+the work, and the live loop makes three such calls a step. The functions
+here call the same gufuncs for float64 stacks the package made itself, in
+the same ``errstate`` (so results are the same bits and a singular matrix
+raises the same ``LinAlgError``), and fall back to ``np.linalg`` where
+numpy does not have the module.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:  # numpy's own gufuncs, the ones np.linalg calls
+    from numpy.linalg import _umath_linalg as _gufuncs
+except ImportError:  # pragma: no cover - depends on the numpy build
+    _gufuncs = None
+
+__all__ = ["cholesky_lower", "inverse", "solve"]
+
+
+def _raise_singular(err, flag):
+    raise np.linalg.LinAlgError("Singular matrix")
+
+
+def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """X with a X = b, as ``np.linalg.solve`` for a stack of matrices b.
+
+    Parameters
+    ----------
+    a : ndarray of float64, shape (..., n, n)
+    b : ndarray of float64, shape (..., n, k)
+
+    Returns
+    -------
+    ndarray, shape (..., n, k)
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If a matrix of ``a`` is singular.
+    """
+    if _gufuncs is None:  # pragma: no cover
+        return np.linalg.solve(a, b)
+    with np.errstate(
+        call=_raise_singular, invalid="call", over="ignore", divide="ignore",
+        under="ignore",
+    ):
+        return _gufuncs.solve(a, b, signature="dd->d")
+
+
+def inverse(a: np.ndarray) -> np.ndarray:
+    """``np.linalg.inv`` of a stack of float64 matrices.
+
+    Parameters
+    ----------
+    a : ndarray of float64, shape (..., n, n)
+
+    Returns
+    -------
+    ndarray, shape (..., n, n)
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If a matrix of ``a`` is singular.
+    """
+    if _gufuncs is None:  # pragma: no cover
+        return np.linalg.inv(a)
+    with np.errstate(
+        call=_raise_singular, invalid="call", over="ignore", divide="ignore",
+        under="ignore",
+    ):
+        return _gufuncs.inv(a, signature="d->d")
+
+
+def cholesky_lower(a: np.ndarray):
+    """Lower Cholesky factors, and where the factorisation failed.
+
+    Parameters
+    ----------
+    a : ndarray of float64, shape (..., n, n)
+        Symmetric matrices (only the lower triangle is read).
+
+    Returns
+    -------
+    C : ndarray, shape (..., n, n)
+        ``np.linalg.cholesky(a)`` where it succeeds; NaN where a matrix is
+        not positive definite (or not finite), as numpy's gufunc leaves it.
+    failed : ndarray of bool, shape (...)
+        Where ``np.linalg.cholesky`` would have raised. LAPACK stops at the
+        first non-positive or NaN pivot and numpy then fills the whole
+        factor with NaN, so a failure is exactly a NaN in C[..., 0, 0].
+    """
+    if _gufuncs is None:  # pragma: no cover
+        return _cholesky_lower_public(a)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore", under="ignore"):
+        C = _gufuncs.cholesky_lo(a, signature="d->d")
+    return C, np.isnan(C[..., 0, 0])
+
+
+def _cholesky_lower_public(a):  # pragma: no cover - numpy without _umath_linalg
+    flat = a.reshape(-1, *a.shape[-2:])
+    C = np.full_like(flat, np.nan)
+    failed = np.zeros(flat.shape[0], dtype=bool)
+    for i, mat in enumerate(flat):
+        try:
+            C[i] = np.linalg.cholesky(mat)
+        except np.linalg.LinAlgError:
+            failed[i] = True
+    return C.reshape(a.shape), failed.reshape(a.shape[:-2])
