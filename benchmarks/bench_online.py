@@ -58,7 +58,7 @@ def live_trial_state(steps: int = 60):
 
 def batched_us_per_trial_step(repeats: int = 3) -> float:
     """Microseconds per trial-step of the Monte Carlo path (UKF-Dual)."""
-    trials = list(range(study.montecarlo.CHUNK))
+    trials = list(range(50))
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()

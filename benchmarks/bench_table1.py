@@ -3,7 +3,9 @@
 Reports, for each estimator, trial-steps per second of
 
 * the batched native path that ``dualadapt table1`` runs (one BLAS thread,
-  ``montecarlo.CHUNK`` trials per batch), and
+  50 trials per batch, the size the per-trial-step targets are stated for;
+  the microseconds per trial-step are also given at ``montecarlo.CHUNK``,
+  the batch ``dualadapt table1`` uses), and
 * the same controller built on filterpy's stock ``UnscentedKalmanFilter``
   (or ``ExtendedKalmanFilter``) ``predict()`` / ``update()``, one trial at a
   time, with the networks evaluated at filterpy's sigma points,
@@ -38,10 +40,16 @@ import dualadapt as da
 from dualadapt import study as mc
 
 
-def batched_rate(estimator: str, repeats: int, scenario=da.PAPER) -> float:
+#: The batch the issue's per-trial-step targets are stated for.
+BATCH = 50
+
+
+def batched_rate(
+    estimator: str, repeats: int, scenario=da.PAPER, batch: int = BATCH
+) -> float:
     """Trial-steps per second of the native batched path on ``scenario``."""
     name = f"{estimator.upper()}-Dual"
-    trials = list(range(mc.montecarlo.CHUNK))
+    trials = list(range(batch))
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -163,12 +171,20 @@ def main() -> None:
     print(
         f"machine: {cpu}, {len(os.sched_getaffinity(0))} cores; numpy {np.__version__}"
     )
-    print(f"{'estimator':10s} {'batched /s':>12s} {'stock /s':>10s} {'ratio':>7s}")
+    chunk = mc.montecarlo.CHUNK
+    print(
+        f"{'estimator':10s} {'batched /s':>12s} {'stock /s':>10s} {'ratio':>7s}"
+        f"   us per trial-step: {BATCH}-trial batch, {chunk}-trial (default chunk)"
+    )
     with threadpool_limits(1):
         for est in ("ukf", "ekf"):
             fast = batched_rate(est, args.repeats)
+            default = batched_rate(est, args.repeats, batch=chunk)
             slow = stock_rate(est, args.repeats)
-            print(f"{est:10s} {fast:12.0f} {slow:10.0f} {fast / slow:7.1f}")
+            print(
+                f"{est:10s} {fast:12.0f} {slow:10.0f} {fast / slow:7.1f}"
+                f"   {1e6 / fast:6.1f} us, {1e6 / default:6.1f} us"
+            )
         sr, ukf = batched_rate("srukf", args.repeats), batched_rate("ukf", args.repeats)
         print(
             f"{'srukf':10s} {sr:12.0f} {'-':>10s}   (square-root UKF: "

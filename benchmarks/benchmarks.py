@@ -23,7 +23,7 @@ class TrialStep:
     timeout = 120
 
     def setup(self, controller):
-        self.trials = list(range(study.montecarlo.CHUNK))
+        self.trials = list(range(50))
         self._limits = threadpool_limits(1)
 
     def teardown(self, controller):

@@ -260,7 +260,7 @@ def _run(args, parser, scenario, names, files) -> int:
     texts = files(result)
     result.files.update(montecarlo.write_files(args.out, texts))
     fig = plot_cost_distribution(result.costs)
-    fig.savefig(args.out / "costs.png", dpi=120, bbox_inches="tight")
+    fig.savefig(args.out / "costs.png", dpi=120)  # constrained layout: already fits
     markdown = next(name for name in texts if name.endswith(".md"))
     print(texts[markdown], end="")
     print(

@@ -146,8 +146,10 @@ def predictive_update(z, P, Pzy, Pyy, y, y_hat, Q_rho):
     z_next = z + (K @ innovation[..., :, None])[..., 0]  # z_{k+1|k} = z + K i_k
     # P_{k+1|k} = P - K P_yy K' + Q_rho, with K P_yy K' = (K C)(K C)', whose
     # product is symmetric to the last bit, so P stays exactly symmetric.
+    # (K C)' is copied so that numpy calls gemm: for the same operand twice
+    # it calls syrk and mirrors the triangle, twice as slow, same bits.
     KC = K @ C
-    P_next = KC @ np.swapaxes(KC, -1, -2)
+    P_next = KC @ np.ascontiguousarray(np.swapaxes(KC, -1, -2))
     np.subtract(P, P_next, out=P_next)
     if Q_rho.ndim == 1:
         n = Q_rho.shape[0]

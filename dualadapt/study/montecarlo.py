@@ -66,8 +66,11 @@ PAIRS = (
     ("UKF-Dual", "RLS-CE"),
 )
 
-#: Trials per unit: small enough that a batch's covariances stay in cache.
-CHUNK = 50
+#: Trials per unit of work and checkpoint. The cost per trial-step falls
+#: with the batch up to 100-170 trials (per-call overhead amortised; see
+#: docs/performance.md), and a unit of the UKF is still under a second, so
+#: an interrupted run loses little. Results do not depend on it.
+CHUNK = 100
 
 
 def trial_seed(seed: int, trial: int) -> np.random.SeedSequence:
