@@ -191,6 +191,23 @@ def _sigma_means(F, G, weights: UTWeights):
     return f_hat, dF, mF, G_hat.reshape(*G_hat.shape[:-1], s, s), dG, mG
 
 
+def _rows_weighted(dG, q4):
+    """Q4 D_G(i) for every i: row l of each s x s deviation times q4[l].
+
+    ``dG`` holds the D_G(i) flattened, shape (..., 2N, s^2). For a batch
+    the products are taken over each trial's flattened deviations against
+    the tiled weights (numpy's broadcast loop over an s x s block is slow);
+    the products are the same.
+    """
+    s = q4.shape[0]
+    n_dev = dG.shape[-2]
+    if dG.ndim < 3 or dG[..., 0, 0].size == 1:
+        return dG.reshape(*dG.shape[:-2], n_dev, s, s) * q4[:, None]
+    row_weights = np.tile(np.repeat(q4, s), n_dev)  # q4[l] at (i, l, j)
+    flat = dG.reshape(*dG.shape[:-2], n_dev * s * s) * row_weights
+    return flat.reshape(*dG.shape[:-2], n_dev, s, s)
+
+
 def ut_law_terms(F, G, q4, weights: UTWeights) -> LawTerms:
     """f_hat, G_hat of (8) and kappa_Gf (12), N_GG (13) from sigma points.
 
@@ -216,7 +233,7 @@ def ut_law_terms(F, G, q4, weights: UTWeights) -> LawTerms:
     # Stack (sigma point i, row l) so the sums over i and l in (12), (13)
     # are one matmul each; columns are the input index j.
     dG_rows = dG.reshape(*dG.shape[:-2], n_dev * s, s)
-    dG_q4 = dG.reshape(*dG.shape[:-2], n_dev, s, s) * q4[:, None]  # Q4 D_G(i)
+    dG_q4 = _rows_weighted(dG, q4)  # Q4 D_G(i)
     dGqT = np.swapaxes(dG_q4.reshape(dG_rows.shape), -1, -2)  # D_G' Q4
     dF_rows = dF.reshape(*dF.shape[:-2], n_dev * s)
     mG = mG.reshape(*mG.shape[:-1], s, s)

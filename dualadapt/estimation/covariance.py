@@ -8,6 +8,8 @@ than stopping the run. All functions take leading batch dimensions.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.linalg.lapack import dpotrf
 
@@ -56,13 +58,23 @@ def _potrf_upper(P):
     C-ordered buffer read as Fortran order is P itself, and the lower factor
     in Fortran order is U = L' in C order.
     """
-    U = np.array(P, dtype=float, order="C", copy=True)
+    # The copy potrf overwrites, with its other triangle zeroed on the way
+    # (P times a 0/1 mask: one pass instead of a copy and potrf's clean-up)
+    U = np.multiply(P, _upper_mask(P.shape[-1]), dtype=float)
     failed = [
         i
         for i, mat in enumerate(U.reshape(-1, *U.shape[-2:]))
-        if dpotrf(mat.T, lower=1, clean=1, overwrite_a=1)[1] != 0
+        if dpotrf(mat.T, lower=1, clean=0, overwrite_a=1)[1] != 0
     ]
     return U, failed
+
+
+@lru_cache(maxsize=16)
+def _upper_mask(n: int) -> np.ndarray:
+    """1 on and above the diagonal of an n x n matrix, 0 below (read-only)."""
+    mask = np.triu(np.ones((n, n)))
+    mask.flags.writeable = False
+    return mask
 
 
 def is_positive_definite(P: np.ndarray) -> np.ndarray:
