@@ -417,6 +417,11 @@ def main(argv=None) -> int:
         The exit code (2 for a usage error, which argparse reports itself).
     """
     os.environ.setdefault("MPLBACKEND", "Agg")
+    # Every command computes with one BLAS thread per process (each unit of
+    # work runs under threadpool_limits(1)). Saying so before numpy loads
+    # also spares OpenBLAS starting and, at exit, joining a thread pool it
+    # never uses: about 0.3 s of every run on the development machine.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     parser = _build_parser()
     args = parser.parse_args(argv)
     if args.command is None:  # a bare `dualadapt`
