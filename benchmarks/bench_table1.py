@@ -39,7 +39,6 @@ from threadpoolctl import threadpool_limits
 import dualadapt as da
 from dualadapt import study as mc
 
-
 #: The batch the issue's per-trial-step targets are stated for.
 BATCH = 50
 

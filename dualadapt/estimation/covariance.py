@@ -164,8 +164,11 @@ def _repaired(P: np.ndarray) -> np.ndarray:
 def cholesky_flagged(A):
     """Lower Cholesky factors of a stack of small SPD matrices.
 
-    Returns ``(C, bad)``: where a matrix is not positive definite (or not
-    finite) ``bad`` is True and its C is the identity.
+    Returns ``(C, bad)``: where the factorisation fails (a non-positive
+    pivot, where ``np.linalg.cholesky`` raises) ``bad`` is True and its C is
+    the identity. A NaN entry does not fail it; it gives a NaN factor, and
+    the gain built from it is caught as non-finite
+    (:func:`~dualadapt.estimation.predictive.kalman_gain`).
 
     Parameters
     ----------

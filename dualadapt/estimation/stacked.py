@@ -47,7 +47,10 @@ def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     if _gufuncs is None:  # pragma: no cover
         return np.linalg.solve(a, b)
     with np.errstate(
-        call=_raise_singular, invalid="call", over="ignore", divide="ignore",
+        call=_raise_singular,
+        invalid="call",
+        over="ignore",
+        divide="ignore",
         under="ignore",
     ):
         return _gufuncs.solve(a, b, signature="dd->d")
@@ -72,7 +75,10 @@ def inverse(a: np.ndarray) -> np.ndarray:
     if _gufuncs is None:  # pragma: no cover
         return np.linalg.inv(a)
     with np.errstate(
-        call=_raise_singular, invalid="call", over="ignore", divide="ignore",
+        call=_raise_singular,
+        invalid="call",
+        over="ignore",
+        divide="ignore",
         under="ignore",
     ):
         return _gufuncs.inv(a, signature="d->d")
@@ -90,17 +96,19 @@ def cholesky_lower(a: np.ndarray):
     -------
     C : ndarray, shape (..., n, n)
         ``np.linalg.cholesky(a)`` where it succeeds; NaN where a matrix is
-        not positive definite (or not finite), as numpy's gufunc leaves it.
+        not positive definite, as numpy's gufunc leaves it.
     failed : ndarray of bool, shape (...)
-        Where ``np.linalg.cholesky`` would have raised. LAPACK stops at the
-        first non-positive or NaN pivot and numpy then fills the whole
-        factor with NaN, so a failure is exactly a NaN in C[..., 0, 0].
+        Where ``np.linalg.cholesky`` would have raised: LAPACK stopped at a
+        non-positive pivot, and numpy filled the whole factor with NaN. So
+        a failure is a NaN in C[..., 0, 0] that was not already in
+        a[..., 0, 0] (a NaN entry does not stop the factorisation; it
+        spreads into the factor, as with ``np.linalg.cholesky``).
     """
     if _gufuncs is None:  # pragma: no cover
         return _cholesky_lower_public(a)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore", under="ignore"):
         C = _gufuncs.cholesky_lo(a, signature="d->d")
-    return C, np.isnan(C[..., 0, 0])
+    return C, np.isnan(C[..., 0, 0]) & ~np.isnan(a[..., 0, 0])
 
 
 def _cholesky_lower_public(a):  # pragma: no cover - numpy without _umath_linalg
