@@ -244,7 +244,9 @@ class NetworkLayout:
             pre0 = (hid @ xt)[..., None, :, 0]  # (..., 1, L)
             hid_dev = np.ascontiguousarray(hid_dev).reshape(*batch, m * n_hid, la)
             pre_dev = scale * (hid_dev @ xt).reshape(*batch, m, n_hid)
-            points = np.broadcast_shapes(pre0.shape[:-2], pre_dev.shape[:-2])
+            points = pre_dev.shape[:-2]  # the batch of points, as broadcast
+            if pre0.shape[:-2] != points:
+                points = np.broadcast_shapes(pre0.shape[:-2], points)
             half = np.empty((*points, 2 * m + 1, n_hid))
             half[..., :1, :] = pre0
             np.add(pre0, pre_dev, out=half[..., 1 : m + 1, :])
