@@ -1,0 +1,106 @@
+"""This checkout against another one: the same timings, interleaved, as ratios.
+
+On a shared machine absolute times drift by tens of percent within
+minutes; ratios of runs taken in turn drift much less. This runs the three
+hot-path timings (a 50-trial unit of UKF-Dual and of EKF-Dual, microseconds
+per trial-step; one ``OnlineController.step`` of the paper preset) in a
+fresh process per tree, alternating between the trees, and reports the
+median of each over the rounds and the median of the paired ratios new /
+old (a unit's time is the fastest of three runs in its process; a live
+step's the median of 1,300 calls).
+
+    git worktree add /tmp/old <commit>
+    python benchmarks/bench_compare.py /tmp/old [--rounds 5]
+
+The other tree is imported in place of the installed package (an editable
+install's import hook is set aside in that process).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent.parent
+
+CHILD = r"""
+import json, statistics, sys, time
+tree = sys.argv[1]
+sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in repr(f).lower()]
+sys.path.insert(0, tree)
+import numpy as np
+import dualadapt as da
+assert da.__file__.startswith(tree), da.__file__
+from dualadapt import study
+from threadpoolctl import threadpool_limits
+out = {}
+with threadpool_limits(1):
+    for name in ("UKF-Dual", "EKF-Dual"):
+        study.run_unit(name, da.PAPER, 0, range(50))  # warm-up
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            study.run_unit(name, da.PAPER, 0, range(50))
+            times.append(time.perf_counter() - t0)
+        out[name] = 1e6 * min(times) / (50 * da.PAPER.n_steps)
+    sc = da.PAPER
+    oc = da.OnlineController(sc.controller(), rng=0)
+    plant, y_d, x = sc.plant(), sc.reference(), np.zeros(2)
+    for k in range(60):
+        u = oc.step(x, y_d[:, k + 1])
+        x = plant.step(x, u, np.zeros(2))
+    r, times = y_d[:, 61], []
+    for _ in range(1500):
+        t0 = time.perf_counter()
+        oc.step(x, r)
+        times.append(time.perf_counter() - t0)
+    out["live step"] = 1e6 * statistics.median(times[200:])
+print(json.dumps(out))
+"""
+
+
+def measure(tree: Path) -> dict:
+    """One fresh process timing the hot paths of ``tree``."""
+    res = subprocess.run(
+        [sys.executable, "-c", CHILD, str(tree)],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return json.loads(res.stdout)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("other", type=Path, help="the other checkout (a worktree)")
+    parser.add_argument("--rounds", type=int, default=5)
+    args = parser.parse_args(argv)
+    other = args.other.resolve()
+    runs = {"old": [], "new": []}
+    for _ in range(args.rounds):
+        runs["old"].append(measure(other))
+        runs["new"].append(measure(HERE))
+    print(f"old: {other}\nnew: {HERE}")
+    print(
+        f"{args.rounds} rounds, old and new in turn; medians over the rounds, and "
+        "the median of the rounds' ratios (each old run next to its new one)"
+    )
+    print(f"{'':24s} {'old':>8s} {'new':>8s} {'new / old':>10s}")
+    for key in runs["new"][0]:
+        old = [r[key] for r in runs["old"]]
+        new = [r[key] for r in runs["new"]]
+        ratio = statistics.median(n / o for n, o in zip(new, old, strict=True))
+        unit = "us/trial-step" if key.endswith("Dual") else "us"
+        label = f"{key} ({unit})"
+        print(
+            f"{label:24s} {statistics.median(old):8.1f} "
+            f"{statistics.median(new):8.1f} {ratio:10.2f}"
+        )
+
+
+if __name__ == "__main__":
+    main()
