@@ -108,7 +108,10 @@ def cholesky_lower(a: np.ndarray):
         return _cholesky_lower_public(a)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore", under="ignore"):
         C = _gufuncs.cholesky_lo(a, signature="d->d")
-    return C, np.isnan(C[..., 0, 0]) & ~np.isnan(a[..., 0, 0])
+    failed = np.isnan(C[..., 0, 0])
+    if failed.any():  # rare: tell failures from NaN already in a
+        failed &= ~np.isnan(a[..., 0, 0])
+    return C, failed
 
 
 def _cholesky_lower_public(a):  # pragma: no cover - numpy without _umath_linalg
