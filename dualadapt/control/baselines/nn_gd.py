@@ -440,8 +440,7 @@ class NNGDCEController(PolicyIOSystem):
         """
         pol, lay = self.policy, self.layout
         return [
-            f"s = {lay.s}, n = {lay.n}, p = {lay.p}, L_f = {lay.hidden_f}, "
-            f"L_G = {lay.hidden_g}, N = {lay.n_weights}",
+            f"s = {lay.s}, n = {lay.n}, p = {lay.p}, {lay.summary()}",
             f"normalised gradient eta = {pol.eta:g}, mu = {pol.mu:g}; CE law "
             f"Q1 = {short_form(pol.q1)}, Q2 = {short_form(pol.q2)}, "
             f"z0_bound = {pol.z0_bound:g}, u_max = {short_form(pol.u_max)}",
