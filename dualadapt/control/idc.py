@@ -26,7 +26,7 @@ import numpy as np
 from .. import preset
 from .._validation import check_diagonal, parameter_error
 from ..estimation.stacked import solve
-from ..estimation.unscented import UTWeights, ut_mean
+from ..estimation.unscented import UTWeights, _rowwise, ut_mean
 
 __all__ = [
     "MODES",
@@ -194,18 +194,12 @@ def _sigma_means(F, G, weights: UTWeights):
 def _rows_weighted(dG, q4):
     """Q4 D_G(i) for every i: row l of each s x s deviation times q4[l].
 
-    ``dG`` holds the D_G(i) flattened, shape (..., 2N, s^2). For a batch
-    the products are taken over each trial's flattened deviations against
-    the tiled weights (numpy's broadcast loop over an s x s block is slow);
-    the products are the same.
+    ``dG`` holds the D_G(i) flattened, shape (..., 2N, s^2); the result has
+    shape (..., 2N, s, s).
     """
     s = q4.shape[0]
-    n_dev = dG.shape[-2]
-    if dG.ndim < 3 or dG[..., 0, 0].size == 1:
-        return dG.reshape(*dG.shape[:-2], n_dev, s, s) * q4[:, None]
-    row_weights = np.tile(np.repeat(q4, s), n_dev)  # q4[l] at (i, l, j)
-    flat = dG.reshape(*dG.shape[:-2], n_dev * s * s) * row_weights
-    return flat.reshape(*dG.shape[:-2], n_dev, s, s)
+    weighted = _rowwise(np.multiply, dG, np.repeat(q4, s))  # q4[l] at (l, j)
+    return weighted.reshape(*dG.shape[:-1], s, s)
 
 
 def ut_law_terms(F, G, q4, weights: UTWeights) -> LawTerms:

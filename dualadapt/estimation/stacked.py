@@ -27,6 +27,13 @@ def _raise_singular(err, flag):
     raise np.linalg.LinAlgError("Singular matrix")
 
 
+#: np.linalg's errstate for solve and inv: a singular matrix (the gufunc's
+#: invalid flag) raises LinAlgError, other floating-point events pass.
+_SINGULAR_RAISES = dict(
+    call=_raise_singular, invalid="call", over="ignore", divide="ignore", under="ignore"
+)
+
+
 def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """X with a X = b, as ``np.linalg.solve`` for a stack of matrices b.
 
@@ -46,13 +53,7 @@ def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
     if _gufuncs is None:  # pragma: no cover
         return np.linalg.solve(a, b)
-    with np.errstate(
-        call=_raise_singular,
-        invalid="call",
-        over="ignore",
-        divide="ignore",
-        under="ignore",
-    ):
+    with np.errstate(**_SINGULAR_RAISES):
         return _gufuncs.solve(a, b, signature="dd->d")
 
 
@@ -74,13 +75,7 @@ def inverse(a: np.ndarray) -> np.ndarray:
     """
     if _gufuncs is None:  # pragma: no cover
         return np.linalg.inv(a)
-    with np.errstate(
-        call=_raise_singular,
-        invalid="call",
-        over="ignore",
-        divide="ignore",
-        under="ignore",
-    ):
+    with np.errstate(**_SINGULAR_RAISES):
         return _gufuncs.inv(a, signature="d->d")
 
 

@@ -24,6 +24,7 @@ large weight.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -197,19 +198,34 @@ def ut_mean(Y: np.ndarray, weights: UTWeights):
     return Y[..., 0, :] + m, dev, m
 
 
-def _deviations(Y: np.ndarray) -> np.ndarray:
-    """d_i = Y_i - Y_0 for i >= 1, shape (..., 2N, d).
+def _rowwise(op, rows: np.ndarray, row: np.ndarray) -> np.ndarray:
+    """``op(rows, row)`` with ``row`` broadcast over the rows, fast for a batch.
 
-    For a batch, one subtraction over each trial's flattened rows against
-    Y_0 tiled: the broadcast form runs numpy's inner loop over the short
-    last axis d and is four times slower. Both are the same subtractions.
+    Parameters
+    ----------
+    op : numpy ufunc of two operands, e.g. ``np.subtract``, ``np.multiply``
+    rows : ndarray, shape (..., n, d)
+    row : ndarray, shape (..., d) or (d,)
+
+    Returns
+    -------
+    ndarray, shape (..., n, d)
+        ``op(rows, row[..., None, :])``. For a batch it is taken over each
+        trial's n d elements in one line against ``row`` tiled n times: the
+        broadcast form runs numpy's inner loop over the short last axis d
+        (2 or 4 here) and is four times slower. The same operations either
+        way, so the same bits.
     """
-    n_dev, d = Y.shape[-2] - 1, Y.shape[-1]
-    batch = Y.shape[:-2]
-    if Y.ndim < 3 or Y[..., 0, 0].size == 1:
-        return Y[..., 1:, :] - Y[..., :1, :]
-    flat = Y[..., 1:, :].reshape(*batch, n_dev * d)
-    return (flat - np.tile(Y[..., 0, :], n_dev)).reshape(*batch, n_dev, d)
+    *batch, n, d = rows.shape
+    if math.prod(batch) <= 1:
+        return op(rows, row[..., None, :])
+    flat = op(rows.reshape(*batch, n * d), np.tile(row, n))
+    return flat.reshape(*batch, n, d)
+
+
+def _deviations(Y: np.ndarray) -> np.ndarray:
+    """d_i = Y_i - Y_0 for i >= 1, shape (..., 2N, d)."""
+    return _rowwise(np.subtract, Y[..., 1:, :], Y[..., 0, :])
 
 
 def ut_cross(dev_a, m_a, dev_b, m_b, weights: UTWeights) -> np.ndarray:
