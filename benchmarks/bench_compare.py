@@ -27,6 +27,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent.parent
 
+# Self-contained on purpose: the other tree may not have today's benchmark
+# helpers (bench_online.live_trial_state), so the same warm-up is spelled here.
 CHILD = r"""
 import json, statistics, sys, time
 tree = sys.argv[1]
