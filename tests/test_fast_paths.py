@@ -134,3 +134,25 @@ def test_robust_sigma_factor_repairs_only_the_bad_matrix(rng):
     for i in range(3):
         assert np.allclose(L[i] @ L[i].T, P_out[i], rtol=1e-10, atol=1e-12)
         assert not np.any(np.triu(L[i], 1))
+
+
+def test_input_bound_equals_np_clip_bit_for_bit():
+    from dualadapt.control.policy import bound_input
+
+    u = np.array(
+        [-np.inf, -4.5, -4.0, -0.0, 0.0, 1e-300, 3.999, 4.0, 7.0, np.inf, np.nan]
+    )
+    got, want = bound_input(u, 4.0), np.clip(u, -4.0, 4.0)
+    assert np.array_equal(got, want, equal_nan=True)
+    assert np.array_equal(np.signbit(got), np.signbit(want))  # -0.0 stays -0.0
+    assert bound_input(u, None) is u
+
+
+@pytest.mark.parametrize("batch", [(), (5,), (2, 3)])
+def test_augmented_regressor_equals_the_concatenation(rng, batch):
+    from dualadapt.model.networks import NetworkLayout
+
+    x = rng.standard_normal((*batch, 4))
+    want = np.concatenate([x, np.ones((*batch, 1))], axis=-1)
+    got = NetworkLayout(s=2, n=2, p=0).augment(x)
+    assert got.shape == want.shape and np.array_equal(got, want)

@@ -172,7 +172,7 @@ def idc_solve(f_hat, G_hat, y_d, q1, q2, N_gg=None, kappa_gf=None) -> np.ndarray
     -------
     u : ndarray, shape (..., s)
     """
-    GtQ1 = np.swapaxes(G_hat, -1, -2) * q1  # G' Q1
+    GtQ1 = G_hat.swapaxes(-1, -2) * q1  # G' Q1
     lhs = GtQ1 @ G_hat  # G' Q1 G + Q2, Q2 added to the diagonal in place
     s = lhs.shape[-1]
     lhs.reshape(*lhs.shape[:-2], s * s)[..., :: s + 1] += q2
@@ -198,7 +198,7 @@ def _rows_weighted(dG, q4):
     shape (..., 2N, s, s).
     """
     s = q4.shape[0]
-    weighted = _rowwise(np.multiply, dG, np.repeat(q4, s))  # q4[l] at (l, j)
+    weighted = _rowwise(np.multiply, dG, q4.repeat(s))  # q4[l] at (l, j)
     return weighted.reshape(*dG.shape[:-1], s, s)
 
 
@@ -228,10 +228,10 @@ def ut_law_terms(F, G, q4, weights: UTWeights) -> LawTerms:
     # are one matmul each; columns are the input index j.
     dG_rows = dG.reshape(*dG.shape[:-2], n_dev * s, s)
     dG_q4 = _rows_weighted(dG, q4)  # Q4 D_G(i)
-    dGqT = np.swapaxes(dG_q4.reshape(dG_rows.shape), -1, -2)  # D_G' Q4
+    dGqT = dG_q4.reshape(dG_rows.shape).swapaxes(-1, -2)  # D_G' Q4
     dF_rows = dF.reshape(*dF.shape[:-2], n_dev * s)
     mG = mG.reshape(*mG.shape[:-1], s, s)
-    mGqT = np.swapaxes(mG, -1, -2) * q4  # m_G' Q4
+    mGqT = mG.swapaxes(-1, -2) * q4  # m_G' Q4
     c, w = weights.central_excess, weights.w
     # kappa_Gf = sum_i W_c(i) D_G(i)' Q4 D_F(i)                            (12)
     kappa_gf = (
@@ -299,7 +299,7 @@ def linearised_law_terms(f, G, A, C, P, q4) -> LawTerms:
     CPq = CP * q4[:, None, None]  # rows i weighted by Q4
     kappa_gf = np.einsum("...ijn,...in->...j", CPq, A)  # tr(Q4 C_j P A')
     N_gg = np.einsum("...ijn,...iln->...jl", CPq, C)  # tr(Q4 C_j P C_l')
-    return LawTerms(f, G, 0.5 * (N_gg + np.swapaxes(N_gg, -1, -2)), kappa_gf)
+    return LawTerms(f, G, 0.5 * (N_gg + N_gg.swapaxes(-1, -2)), kappa_gf)
 
 
 def linearised_control_law(f, G, A, C, P, y_d, q1, q2, q3) -> np.ndarray:

@@ -108,7 +108,7 @@ class OnlineController:
         """
         y = self._lost if y is None else self._vector(y, "y")
         r = self._vector(r, "r")
-        if not np.all(np.isfinite(r)):
+        if not np.isfinite(r).all():
             raise parameter_error("r", "OnlineController.step", "be finite", r)
         u, self._state, self._diagnostics = self._policy.advance(self._state, y, r)
         self._k += 1

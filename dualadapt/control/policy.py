@@ -205,7 +205,8 @@ def bound_input(u: np.ndarray, u_max: float | None) -> np.ndarray:
     """
     if u_max is None:
         return u
-    return np.clip(u, -u_max, u_max)
+    # np.clip's value, as two ufuncs (np.clip's Python wrapper costs 3 us)
+    return np.minimum(np.maximum(u, -u_max), u_max)
 
 
 def with_input_bound(policy, u_max, owner: str):

@@ -351,7 +351,7 @@ class SquareRootEstimator(UnscentedEstimator):
         -------
         ndarray, shape (..., N, N)
         """
-        return S @ np.swapaxes(S, -1, -2)
+        return S @ S.swapaxes(-1, -2)
 
     def evaluate(self, z, S, x):
         """f~, G~ at the sigma points z, z +- gamma S[:, i]: no factorisation.
@@ -371,7 +371,7 @@ class SquareRootEstimator(UnscentedEstimator):
         repaired : ndarray of bool, shape (...)
             Always False: the factor cannot lose definiteness.
         """
-        U = np.ascontiguousarray(np.swapaxes(S, -1, -2))  # rows = directions
+        U = np.ascontiguousarray(S.swapaxes(-1, -2))  # rows = directions
         F, G = self.layout.evaluate_spread(
             z, U, x, scale=self.weights.gamma, upper=True
         )

@@ -47,7 +47,7 @@ def sigma_factor(P: np.ndarray):
     U, failed = _potrf_upper(P)
     if failed:
         raise np.linalg.LinAlgError("P is not positive definite (potrf failed)")
-    return np.swapaxes(U, -1, -2), U
+    return U.swapaxes(-1, -2), U
 
 
 def _potrf_upper(P):
@@ -142,14 +142,14 @@ def robust_sigma_factor(P: np.ndarray):
     U, failed = _potrf_upper(P)
     repaired = np.zeros(U.shape[:-2], dtype=bool)
     if not failed:
-        return np.swapaxes(U, -1, -2), U, P, repaired
+        return U.swapaxes(-1, -2), U, P, repaired
     P = np.array(P, dtype=float, copy=True)
     P_flat, U_flat = P.reshape(-1, *P.shape[-2:]), U.reshape(-1, *U.shape[-2:])
     for i in failed:
         P_flat[i] = U_flat[i] = _repaired(P_flat[i])
         dpotrf(U_flat[i].T, lower=1, clean=1, overwrite_a=1)
     repaired.reshape(-1)[failed] = True
-    return np.swapaxes(U, -1, -2), U, P, repaired
+    return U.swapaxes(-1, -2), U, P, repaired
 
 
 def _repaired(P: np.ndarray) -> np.ndarray:

@@ -59,7 +59,7 @@ def ekf_correct(z, P, y_hat, H, y, R, Q_rho):
         z_{k+1|k}, P_{k+1|k}.
     info : Correction
     """
-    Pzy = P @ np.swapaxes(H, -1, -2)  # P H', the EKF's P_zy
+    Pzy = P @ H.swapaxes(-1, -2)  # P H', the EKF's P_zy
     Pyy = H @ Pzy + R  # P_yy = H P H' + R
     return predictive_update(z, P, Pzy, Pyy, y, y_hat, Q_rho)
 

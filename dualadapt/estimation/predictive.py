@@ -149,7 +149,7 @@ def predictive_update(z, P, Pzy, Pyy, y, y_hat, Q_rho):
     # (K C)' is copied so that numpy calls gemm: for the same operand twice
     # it calls syrk and mirrors the triangle, twice as slow, same bits.
     KC = K @ C
-    P_next = KC @ np.ascontiguousarray(np.swapaxes(KC, -1, -2))
+    P_next = KC @ np.ascontiguousarray(KC.swapaxes(-1, -2))
     np.subtract(P, P_next, out=P_next)
     if Q_rho.ndim == 1:
         n = Q_rho.shape[0]

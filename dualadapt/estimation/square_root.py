@@ -46,7 +46,7 @@ def lower_factor(stacked: np.ndarray) -> np.ndarray:
     """
     r = np.linalg.qr(stacked, mode="r")  # A = Q r, A'A = r' r
     sign = np.where(np.diagonal(r, axis1=-2, axis2=-1) < 0, -1.0, 1.0)
-    return np.swapaxes(r * sign[..., :, None], -1, -2)  # rows of r signed, then r'
+    return (r * sign[..., :, None]).swapaxes(-1, -2)  # rows of r signed, then r'
 
 
 def _sqrt_process_noise(Q_rho: np.ndarray) -> np.ndarray:
@@ -76,16 +76,16 @@ def sqrt_covariance_update(S, K, Pzy, Pyy, Q_rho):
         Lower factor of P_{k+1|k}, diagonal >= 0.
     """
     n = S.shape[-1]
-    P = S @ np.swapaxes(S, -1, -2)
+    P = S @ S.swapaxes(-1, -2)
     Ht = np.linalg.solve(P, Pzy)  # H' = P^{-1} P_zy, the UT's linearisation
-    R_e = Pyy - np.swapaxes(Pzy, -1, -2) @ Ht  # P_yy - H P H' (Schur complement)
-    R_e = 0.5 * (R_e + np.swapaxes(R_e, -1, -2))
+    R_e = Pyy - Pzy.swapaxes(-1, -2) @ Ht  # P_yy - H P H' (Schur complement)
+    R_e = 0.5 * (R_e + R_e.swapaxes(-1, -2))
     C_e, _ = cholesky_flagged(R_e)  # where it fails the gain is zero anyway
-    M = np.eye(n) - K @ np.swapaxes(Ht, -1, -2)  # I - K H
+    M = np.eye(n) - K @ Ht.swapaxes(-1, -2)  # I - K H
     q = np.broadcast_to(_sqrt_process_noise(Q_rho), (*S.shape[:-2], n, n))
     rows = [
-        np.swapaxes(M @ S, -1, -2),  # S' (I - K H)'
-        np.swapaxes(K @ C_e, -1, -2),  # C_e' K'
+        (M @ S).swapaxes(-1, -2),  # S' (I - K H)'
+        (K @ C_e).swapaxes(-1, -2),  # C_e' K'
         q,  # Q_rho^(1/2)
     ]
     return lower_factor(np.concatenate(rows, axis=-2))

@@ -244,7 +244,7 @@ def ut_cross(dev_a, m_a, dev_b, m_b, weights: UTWeights) -> np.ndarray:
     -------
     ndarray, shape (..., da, db)
     """
-    return weights.w * (np.swapaxes(dev_a, -1, -2) @ dev_b) + weights.central_excess * (
+    return weights.w * (dev_a.swapaxes(-1, -2) @ dev_b) + weights.central_excess * (
         m_a[..., :, None] * m_b[..., None, :]
     )
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -98,9 +99,9 @@ class BasisApproximator:
                     attr, owner, "broadcast over a leading batch axis", fn
                 )
 
-    @property
+    @cached_property
     def regressor(self) -> RegressorLayout:
-        """Layout of the regressor x."""
+        """Layout of the regressor x (built once: the live step reads it)."""
         return RegressorLayout(self.s, self.n, self.p)
 
     @property

@@ -15,6 +15,7 @@ batched simulation share one implementation.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -84,9 +85,9 @@ class NetworkLayout:
         check_positive_int(self.hidden_g, "hidden_g", "NetworkLayout")
         RegressorLayout(self.s, self.n, self.p)  # validates s, n, p
 
-    @property
+    @cached_property
     def regressor(self) -> RegressorLayout:
-        """Layout of the regressor x."""
+        """Layout of the regressor x (built once: the live step reads it)."""
         return RegressorLayout(self.s, self.n, self.p)
 
     @property
@@ -156,7 +157,10 @@ class NetworkLayout:
             Regressor x.
         """
         x = np.asarray(x, dtype=float)
-        return np.concatenate([x, np.ones((*x.shape[:-1], 1))], axis=-1)
+        xt = np.empty((*x.shape[:-1], x.shape[-1] + 1))
+        xt[..., :-1] = x
+        xt[..., -1] = 1.0
+        return xt
 
     def hidden(self, z: np.ndarray, x: np.ndarray):
         """Hidden-layer activations phi_f and phi_G (Definition 2).
@@ -254,7 +258,7 @@ class NetworkLayout:
             half *= 0.5
             phi = _sigmoid_inplace(half)  # sigmoid of Definition 2
             # outputs (2), (3) at z + c D_i: (w + c w_dev,i) phi_i
-            out = phi @ np.swapaxes(out_w, -1, -2)  # (..., 2M + 1, n_out)
+            out = phi @ out_w.swapaxes(-1, -2)  # (..., 2M + 1, n_out)
             # phi_pm[..., i, :, 0] = phi at z + c D_i, [..., 1] at z - c D_i
             phi_pm = np.empty((*points, m, n_hid, 2))
             phi_pm[..., 0] = phi[..., 1 : m + 1, :]

@@ -191,7 +191,7 @@ def mfac_law(Phi, u_prev, y, y_d, rho, lambda_) -> np.ndarray:
     array([0.4])
     """
     norm2 = np.linalg.svd(Phi, compute_uv=False)[..., 0] ** 2  # ||Phi||_2^2
-    step = (np.swapaxes(Phi, -1, -2) @ (y_d - y)[..., :, None])[..., 0]
+    step = (Phi.swapaxes(-1, -2) @ (y_d - y)[..., :, None])[..., 0]
     return u_prev + (rho / (lambda_ + norm2))[..., None] * step
 
 

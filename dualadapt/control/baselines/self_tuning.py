@@ -112,7 +112,7 @@ def rls_forgetting(theta, P, phi, y, lam: float):
     K = Pphi / (lam + np.sum(phi * Pphi, axis=-1))[..., None]
     theta = theta + K * eps[..., None]
     P = (P - K[..., :, None] * Pphi[..., None, :]) / lam  # (I - K phi') P / lambda
-    return theta, 0.5 * (P + np.swapaxes(P, -1, -2)), eps
+    return theta, 0.5 * (P + P.swapaxes(-1, -2)), eps
 
 
 def _split(theta, n_a: int, n_b: int):
