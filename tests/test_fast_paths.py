@@ -156,3 +156,25 @@ def test_augmented_regressor_equals_the_concatenation(rng, batch):
     want = np.concatenate([x, np.ones((*batch, 1))], axis=-1)
     got = NetworkLayout(s=2, n=2, p=0).augment(x)
     assert got.shape == want.shape and np.array_equal(got, want)
+
+
+@pytest.mark.parametrize(
+    "centre_batch, dev_batch",
+    [((), ()), ((1,), (1,)), ((7,), (7,)), ((2, 3), (2, 3)), ((1,), (4,)), ((4,), ())],
+)
+def test_sigma_preactivation_rows_equal_the_broadcast_form(
+    rng, centre_batch, dev_batch
+):
+    from dualadapt.model.networks import _centre_plus_minus
+
+    m, L = 9, 5
+    centre = rng.standard_normal((*centre_batch, 1, L))
+    dev = rng.standard_normal((*dev_batch, m, L))
+    batch = np.broadcast_shapes(centre_batch, dev_batch)
+    half = np.empty((*batch, 2 * m + 1, L))
+    _centre_plus_minus(half, centre, dev)
+    rows = [centre, centre + dev, centre - dev]  # the plain broadcast form
+    want = np.concatenate(
+        [np.broadcast_to(r, (*batch, *r.shape[-2:])) for r in rows], axis=-2
+    )
+    assert np.array_equal(half, want)

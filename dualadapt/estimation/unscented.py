@@ -219,7 +219,8 @@ def _rowwise(op, rows: np.ndarray, row: np.ndarray) -> np.ndarray:
     *batch, n, d = rows.shape
     if math.prod(batch) <= 1:
         return op(rows, row[..., None, :])
-    flat = op(rows.reshape(*batch, n * d), np.tile(row, n))
+    tiled = row[..., None, :].repeat(n, axis=-2).reshape(*row.shape[:-1], n * d)
+    flat = op(rows.reshape(*batch, n * d), tiled)
     return flat.reshape(*batch, n, d)
 
 

@@ -14,6 +14,7 @@ batched simulation share one implementation.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -51,6 +52,29 @@ def _sigmoid_inplace(t: np.ndarray) -> np.ndarray:
     t *= 0.5
     t += 0.5
     return t
+
+
+def _centre_plus_minus(half, centre, dev):
+    """Fill ``half`` with the rows [centre; centre + dev; centre - dev].
+
+    ``half`` has shape (..., 2m + 1, L), ``centre`` (..., 1, L) and ``dev``
+    (..., m, L). numpy runs the broadcast form's inner loop over the short
+    last axis L (5 or 6 hidden units); for a batch of trials, each trial's
+    m L elements are one line against ``centre`` repeated m times, twice as
+    fast. The same additions either way, so the same bits.
+    """
+    m, n = dev.shape[-2:]
+    batch = half.shape[:-2]
+    half[..., :1, :] = centre
+    if centre.shape[:-2] != batch or dev.shape[:-2] != batch or math.prod(batch) <= 1:
+        np.add(centre, dev, out=half[..., 1 : m + 1, :])
+        np.subtract(centre, dev, out=half[..., m + 1 :, :])
+        return
+    lines = half.reshape(*batch, (2 * m + 1) * n)  # a view: half is C-contiguous
+    centre = centre.repeat(m, axis=-2).reshape(*batch, m * n)
+    dev = dev.reshape(*batch, m * n)
+    np.add(centre, dev, out=lines[..., n : (m + 1) * n])
+    np.subtract(centre, dev, out=lines[..., (m + 1) * n :])
 
 
 @dataclass(frozen=True)
@@ -252,9 +276,7 @@ class NetworkLayout:
             if pre0.shape[:-2] != points:
                 points = np.broadcast_shapes(pre0.shape[:-2], points)
             half = np.empty((*points, 2 * m + 1, n_hid))
-            half[..., :1, :] = pre0
-            np.add(pre0, pre_dev, out=half[..., 1 : m + 1, :])
-            np.subtract(pre0, pre_dev, out=half[..., m + 1 :, :])
+            _centre_plus_minus(half, pre0, pre_dev)
             half *= 0.5
             phi = _sigmoid_inplace(half)  # sigmoid of Definition 2
             # outputs (2), (3) at z + c D_i: (w + c w_dev,i) phi_i
