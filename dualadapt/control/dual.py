@@ -378,11 +378,20 @@ class IDCCore:
             correct=state.k >= 1,
             evaluation=state.evaluation,
         )
-        counts = state.counts.copy()
-        counts[..., 0] += res.lost
-        if res.correction is not None:
-            counts[..., 1] += res.correction.skipped
-        counts[..., 2] += res.repaired
+        counts = state.counts
+        skipped = None if res.correction is None else res.correction.skipped
+        # most steps lose, skip and repair nothing: then the counts stay as
+        # they were (a copy and three casting additions saved)
+        if (
+            res.lost.any()
+            or res.repaired.any()
+            or (skipped is not None and skipped.any())
+        ):
+            counts = counts.copy()
+            counts[..., 0] += res.lost
+            if skipped is not None:
+                counts[..., 1] += skipped
+            counts[..., 2] += res.repaired
         new = IDCState(res.z, res.P, res.x, res.u, state.k + 1, counts, res.evaluation)
         innovation = None if res.correction is None else res.correction.innovation
         trace_P = self.estimator.covariance(res.P).trace(axis1=-2, axis2=-1)
