@@ -4,10 +4,10 @@ On a shared machine absolute times drift by tens of percent within
 minutes; ratios of runs taken in turn drift much less. This runs the three
 hot-path timings (a 50-trial unit of UKF-Dual and of EKF-Dual, microseconds
 per trial-step; one ``OnlineController.step`` of the paper preset) in a
-fresh process per tree, alternating between the trees, and reports the
-median of each over the rounds and the median of the paired ratios new /
-old (a unit's time is the fastest of three runs in its process; a live
-step's the median of 1,300 calls).
+fresh process per tree, alternating between the trees (and which goes
+first), and reports the median and the fastest of each over the rounds and
+the median of the paired ratios new / old (a unit's time is the fastest of
+three runs in its process; a live step's the median of 1,300 calls).
 
     git worktree add /tmp/old <commit>
     python benchmarks/bench_compare.py /tmp/old [--rounds 5]
@@ -83,15 +83,21 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     other = args.other.resolve()
     runs = {"old": [], "new": []}
-    for _ in range(args.rounds):
-        runs["old"].append(measure(other))
-        runs["new"].append(measure(HERE))
+    trees = [("old", other), ("new", HERE)]
+    for i in range(args.rounds):
+        # alternate which tree goes first, so a drifting machine favours neither
+        for label, tree in trees if i % 2 == 0 else trees[::-1]:
+            runs[label].append(measure(tree))
     print(f"old: {other}\nnew: {HERE}")
     print(
-        f"{args.rounds} rounds, old and new in turn; medians over the rounds, and "
-        "the median of the rounds' ratios (each old run next to its new one)"
+        f"{args.rounds} rounds, old and new in turn (alternating which goes first); "
+        "medians and fastest runs over the rounds, and the median of the rounds' "
+        "ratios (each old run next to its new one)"
     )
-    print(f"{'':24s} {'old':>8s} {'new':>8s} {'new / old':>10s}")
+    print(
+        f"{'':24s} {'old':>8s} {'new':>8s} {'new / old':>10s}"
+        f" {'fastest old':>12s} {'new':>8s} {'ratio':>6s}"
+    )
     for key in runs["new"][0]:
         old = [r[key] for r in runs["old"]]
         new = [r[key] for r in runs["new"]]
@@ -101,6 +107,7 @@ def main(argv=None) -> None:
         print(
             f"{label:24s} {statistics.median(old):8.1f} "
             f"{statistics.median(new):8.1f} {ratio:10.2f}"
+            f" {min(old):12.1f} {min(new):8.1f} {min(new) / min(old):6.2f}"
         )
 
 
