@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import dimension_error, parameter_error
-from .policy import PolicyIOSystem
+from .policy import PolicyIOSystem, check_controller
 
 __all__ = ["OnlineController"]
 
@@ -55,14 +55,7 @@ class OnlineController:
     """
 
     def __init__(self, controller: PolicyIOSystem, *, z0=None, rng=None):
-        if not isinstance(controller, PolicyIOSystem):
-            raise parameter_error(
-                "controller",
-                "OnlineController",
-                "be a controller of dualadapt (a PolicyIOSystem)",
-                controller,
-                TypeError,
-            )
+        check_controller(controller, "OnlineController")
         self.controller = controller
         self._policy = controller.policy
         self._s = self._policy.s

@@ -334,6 +334,30 @@ def check_initial_covariance(P: np.ndarray, owner: str) -> None:
     )
 
 
+def check_controller(controller, owner: str) -> None:
+    """Refuse anything but a controller of this package (a PolicyIOSystem).
+
+    Parameters
+    ----------
+    controller : object
+    owner : str
+        The function or class that received it, for the message.
+
+    Raises
+    ------
+    TypeError
+        ``ct.ControlArgument`` naming ``controller``.
+    """
+    if not isinstance(controller, PolicyIOSystem):
+        raise parameter_error(
+            "controller",
+            owner,
+            "be a controller of dualadapt (a PolicyIOSystem)",
+            controller,
+            TypeError,
+        )
+
+
 def _params_key(params: dict) -> tuple:
     return tuple(
         (key, np.asarray(value).tobytes() if value is not None else None)

@@ -21,8 +21,8 @@ import control as ct
 import numpy as np
 
 from .. import preset
-from .._validation import dimension_error, parameter_error
-from ..control.policy import PolicyIOSystem
+from .._validation import dimension_error
+from ..control.policy import PolicyIOSystem, check_controller
 from ..model.stepping import batch_plant
 from .scenario import PAPER, Scenario
 
@@ -204,6 +204,23 @@ def draw_trial_inputs(
     return z0, noise
 
 
+def _plant_stepper(plant, controller, owner: str):
+    """The plant's batch stepper, once ``controller`` is known to fit it.
+
+    Checks that ``controller`` is one of the package's controllers, the
+    plant (:func:`~dualadapt.model.stepping.batch_plant`: signals, sizes,
+    timing, broadcasting) and that both sample at the same dt.
+    """
+    check_controller(controller, owner)
+    stepper = batch_plant(plant, controller.noutputs, owner)
+    if not np.isclose(controller.dt, plant.dt, rtol=1e-12, atol=0):
+        raise ValueError(
+            f"The 'controller' parameter of {owner} must sample at the plant's "
+            f"dt = {plant.dt}. Got a controller with dt = {controller.dt} instead."
+        )
+    return stepper
+
+
 def run_closed_loop(
     plant,
     controller: PolicyIOSystem,
@@ -251,24 +268,10 @@ def run_closed_loop(
     Trial
     """
     owner = "run_closed_loop"
-    if not isinstance(controller, PolicyIOSystem):
-        raise parameter_error(
-            "controller",
-            owner,
-            "be a controller of dualadapt (a PolicyIOSystem)",
-            controller,
-            TypeError,
-        )
-    stepper = batch_plant(plant, controller.noutputs, owner)
+    stepper = _plant_stepper(plant, controller, owner)
     noise = np.asarray(noise, dtype=float)
     s, n_steps = noise.shape[-2], noise.shape[-1]
     batch = noise.shape[:-2]
-    if not np.isclose(controller.dt, plant.dt, rtol=1e-12, atol=0):
-        raise ValueError(
-            "The 'controller' parameter of run_closed_loop must sample at the "
-            f"plant's dt = {plant.dt}. Got a controller with dt = {controller.dt} "
-            "instead."
-        )
     if s != stepper.s:
         raise dimension_error(
             "noise", owner, f"(..., {stepper.s}, T) for the plant", noise.shape
@@ -395,20 +398,7 @@ def closed_loop(
         If the plant's and the controller's sizes differ.
     """
     owner = "closed_loop"
-    if not isinstance(controller, PolicyIOSystem):
-        raise parameter_error(
-            "controller",
-            owner,
-            "be a controller of dualadapt (a PolicyIOSystem)",
-            controller,
-            TypeError,
-        )
-    stepper = batch_plant(plant, controller.noutputs, owner)  # checks the plant
-    if not np.isclose(controller.dt, plant.dt, rtol=1e-12, atol=0):
-        raise ValueError(
-            f"The 'controller' parameter of {owner} must sample at the plant's "
-            f"dt = {plant.dt}. Got a controller with dt = {controller.dt} instead."
-        )
+    stepper = _plant_stepper(plant, controller, owner)
     sig, s = stepper.signals, stepper.s
     p_in, p_out = plant.input_labels, plant.output_labels
     c_in, c_out = controller.input_labels, controller.output_labels
