@@ -626,7 +626,7 @@ class DualIDCController(PolicyIOSystem):
         )
         super().__init__(
             self.core,
-            dt=check_positive_real(dt, "dt", owner),
+            dt=dt,
             name=name,
             inputs=inputs,
             outputs=outputs,

@@ -433,6 +433,7 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
             raise parameter_error(
                 "valid_input", owner, "be True or False", valid_input, TypeError
             )
+        dt = check_positive_real(dt, "dt", owner)  # a discrete-time system
         s = policy.s
         self._policy = policy
         self._policies: dict = {}

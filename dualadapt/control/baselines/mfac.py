@@ -569,7 +569,7 @@ class MFACController(PolicyIOSystem):
         Phi1 = self._check_phi1(Phi1, s, b1, b2, alpha, owner)
         super().__init__(
             MFACPolicy(s, eta, mu, rho, lambda_, Phi1, b1, b2, alpha, epsilon, u_max),
-            dt=check_positive_real(dt, "dt", owner),
+            dt=dt,
             name=name,
             inputs=inputs,
             outputs=outputs,

@@ -424,7 +424,7 @@ class NNGDCEController(PolicyIOSystem):
             u_max = check_positive_real(u_max, "u_max", owner)
         super().__init__(
             NNGDCEPolicy(self.layout, eta, mu, q1, q2, z0_bound, u_max),
-            dt=check_positive_real(dt, "dt", owner),
+            dt=dt,
             name=name,
             inputs=inputs,
             outputs=outputs,

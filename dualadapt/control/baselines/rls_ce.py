@@ -346,7 +346,7 @@ class RLSCEController(PolicyIOSystem):
             u_max = check_positive_real(u_max, "u_max", owner)
         super().__init__(
             RLSCEPolicy(self.regressor, q1, q2, R, Q_theta, P0, theta0, u_max),
-            dt=check_positive_real(dt, "dt", owner),
+            dt=dt,
             name=name,
             inputs=inputs,
             outputs=outputs,
