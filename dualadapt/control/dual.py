@@ -25,7 +25,6 @@ from .._validation import (
     check_covariance,
     check_diagonal,
     check_matrix,
-    check_positive_real,
     parameter_error,
     short_form,
 )
@@ -41,6 +40,7 @@ from .policy import (
     StateField,
     bound_input,
     check_initial_covariance,
+    check_input_bound,
     initial_weights,
 )
 from .strategies import ESTIMATORS
@@ -194,9 +194,7 @@ class IDCCore:
                 Q1, np.diag(self.q2), Q3, self.s, owner
             )
         if u_max is not _KEEP:
-            changes["u_max"] = (
-                None if u_max is None else check_positive_real(u_max, "u_max", owner)
-            )
+            changes["u_max"] = check_input_bound(u_max, owner)
         return replace(self, **changes)
 
     def evaluate(self, z, P, x):
@@ -599,8 +597,7 @@ class DualIDCController(PolicyIOSystem):
         self.P0 = check_covariance(
             preset.P0 * np.eye(N) if P0 is None else P0, N, "P0", owner
         )
-        if u_max is not None:
-            u_max = check_positive_real(u_max, "u_max", owner)
+        u_max = check_input_bound(u_max, owner)
         if isinstance(z0_bound, bool) or not isinstance(z0_bound, numbers.Real):
             raise parameter_error(
                 "z0_bound", owner, "be a real number >= 0", z0_bound, TypeError

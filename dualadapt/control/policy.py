@@ -209,6 +209,23 @@ def bound_input(u: np.ndarray, u_max: float | None) -> np.ndarray:
     return np.minimum(np.maximum(u, -u_max), u_max)
 
 
+def check_input_bound(u_max, owner: str) -> float | None:
+    """The actuator bound ``u_max`` as a float, or None for no bound.
+
+    Parameters
+    ----------
+    u_max : float or None
+        A real number > 0, or None.
+    owner : str
+        Controller name for the error message.
+
+    Returns
+    -------
+    float or None
+    """
+    return None if u_max is None else check_positive_real(u_max, "u_max", owner)
+
+
 def with_input_bound(policy, u_max, owner: str):
     """A copy of a (frozen dataclass) policy with the input bound ``u_max``.
 
@@ -228,9 +245,7 @@ def with_input_bound(policy, u_max, owner: str):
     policy
         A copy, ``u_max`` replaced.
     """
-    if u_max is not None:
-        u_max = check_positive_real(u_max, "u_max", owner)
-    return replace(policy, u_max=u_max)
+    return replace(policy, u_max=check_input_bound(u_max, owner))
 
 
 def draw_per_trial(rng, batch: tuple, draw: Callable) -> np.ndarray:

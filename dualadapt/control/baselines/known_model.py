@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..._validation import check_positive_real, parameter_error, short_form
+from ..._validation import parameter_error, short_form
 from ...model.plants import AffinePlant
 from ..idc import ce_weighting, idc_solve
 from ..policy import (
@@ -19,6 +19,7 @@ from ..policy import (
     PolicyIOSystem,
     StateField,
     bound_input,
+    check_input_bound,
     with_input_bound,
 )
 
@@ -193,8 +194,7 @@ class KnownModelController(PolicyIOSystem):
         if not isinstance(plant, AffinePlant):
             raise parameter_error("plant", owner, "be an AffinePlant", plant, TypeError)
         q1, q2 = ce_weighting(Q1, Q2, plant.s, owner)
-        if u_max is not None:
-            u_max = check_positive_real(u_max, "u_max", owner)
+        u_max = check_input_bound(u_max, owner)
         self.regressor = plant.regressor
         super().__init__(
             KnownModelPolicy(plant, q1, q2, u_max),

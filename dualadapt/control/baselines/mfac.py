@@ -45,6 +45,7 @@ from ..policy import (
     PolicyIOSystem,
     StateField,
     bound_input,
+    check_input_bound,
     with_input_bound,
 )
 
@@ -564,8 +565,7 @@ class MFACController(PolicyIOSystem):
         alpha = _check_alpha(alpha, owner)
         if epsilon is not None:
             epsilon = check_positive_real(epsilon, "epsilon", owner)
-        if u_max is not None:
-            u_max = check_positive_real(u_max, "u_max", owner)
+        u_max = check_input_bound(u_max, owner)
         Phi1 = self._check_phi1(Phi1, s, b1, b2, alpha, owner)
         super().__init__(
             MFACPolicy(s, eta, mu, rho, lambda_, Phi1, b1, b2, alpha, epsilon, u_max),

@@ -38,6 +38,7 @@ from ..policy import (
     PolicyIOSystem,
     StateField,
     bound_input,
+    check_input_bound,
     with_input_bound,
 )
 
@@ -541,8 +542,7 @@ class MRACController(PolicyIOSystem):
             shape = (m,) if np.ndim(theta0) == 1 else (s, m)
             theta0 = check_matrix(theta0, shape, "theta0", owner)
             theta0 = np.broadcast_to(theta0, (s, m)).copy()
-        if u_max is not None:
-            u_max = check_positive_real(u_max, "u_max", owner)
+        u_max = check_input_bound(u_max, owner)
         super().__init__(
             MRACPolicy(s, a_m, gamma, alpha, theta0, rule, offset, u_max),
             dt=dt,

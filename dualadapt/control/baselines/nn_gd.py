@@ -29,6 +29,7 @@ from ..policy import (
     PolicyIOSystem,
     StateField,
     bound_input,
+    check_input_bound,
     initial_weights,
     with_input_bound,
 )
@@ -420,8 +421,7 @@ class NNGDCEController(PolicyIOSystem):
         mu = check_positive_real(mu, "mu", owner)
         q1, q2 = ce_weighting(Q1, Q2, s, owner)
         z0_bound = check_positive_real(z0_bound, "z0_bound", owner)
-        if u_max is not None:
-            u_max = check_positive_real(u_max, "u_max", owner)
+        u_max = check_input_bound(u_max, owner)
         super().__init__(
             NNGDCEPolicy(self.layout, eta, mu, q1, q2, z0_bound, u_max),
             dt=dt,

@@ -17,7 +17,6 @@ from ... import preset
 from ..._validation import (
     check_covariance,
     check_matrix,
-    check_positive_real,
     dimension_error,
     short_form,
 )
@@ -30,6 +29,7 @@ from ..policy import (
     StateField,
     bound_input,
     check_initial_covariance,
+    check_input_bound,
     with_input_bound,
 )
 
@@ -342,8 +342,7 @@ class RLSCEController(PolicyIOSystem):
             theta0 = np.zeros((s, d))
             theta0[:, dx : dx + s] = np.eye(s)  # B_0 = I
         theta0 = check_matrix(np.ravel(theta0), (nd,), "theta0", owner)
-        if u_max is not None:
-            u_max = check_positive_real(u_max, "u_max", owner)
+        u_max = check_input_bound(u_max, owner)
         super().__init__(
             RLSCEPolicy(self.regressor, q1, q2, R, Q_theta, P0, theta0, u_max),
             dt=dt,

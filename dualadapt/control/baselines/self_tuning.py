@@ -40,6 +40,7 @@ from ..policy import (
     StateField,
     bound_input,
     check_initial_covariance,
+    check_input_bound,
     with_input_bound,
 )
 from .mrac import MRAC_TAU_M, check_unit_interval, reference_model_pole
@@ -655,8 +656,7 @@ class STRController(PolicyIOSystem):
             shape = (d,) if np.ndim(theta0) == 1 else (s, d)
             theta0 = check_matrix(theta0, shape, "theta0", owner)
             theta0 = np.broadcast_to(theta0, (s, d)).copy()
-        if u_max is not None:
-            u_max = check_positive_real(u_max, "u_max", owner)
+        u_max = check_input_bound(u_max, owner)
         policy = STRPolicy(
             s, n_a, n_b, offset, float(lam), P0, theta0, p_m, p_o, b_min, u_max
         )
