@@ -228,6 +228,15 @@ def test_rls_ce_runs_in_the_table_on_the_same_trials():
     assert any(p["b"] == "RLS-CE" for p in res.pairs)
 
 
+def test_build_controller_passes_settings_to_the_baselines_and_refuses_them_elsewhere():
+    default = mc.build_controller("MRAC", SHORT).policy
+    tuned = mc.build_controller("MRAC", SHORT, gamma=0.1, alpha=1.0).policy
+    assert (tuned.gamma, tuned.alpha) == (0.1, 1.0) != (default.gamma, default.alpha)
+    assert (tuned.u_max, tuned.offset) == (default.u_max, default.offset)
+    with pytest.raises(TypeError, match="'settings' parameter of build_controller"):
+        mc.build_controller("UKF-Dual", SHORT, gamma=0.1)
+
+
 class _Breaking:
     """A policy wrapper that raises ``error`` once |y| exceeds ``limit``."""
 

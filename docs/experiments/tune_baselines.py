@@ -19,51 +19,18 @@ import itertools
 import numpy as np
 
 import dualadapt as da
-from dualadapt.control.baselines.mfac import MFACController
-from dualadapt.control.baselines.mrac import MRACController
-from dualadapt.control.baselines.nn_gd import NNGDCEController
-from dualadapt.control.baselines.self_tuning import STRController
 from dualadapt.problems import PROBLEMS
 from dualadapt.study import registry
 
 TUNING_PROBLEMS = [n for n in PROBLEMS if n != "quadruple-tank-non-min-phase"]
 
 
-def _mrac(sc, **kw):
-    return MRACController(sc.s, offset=True, u_max=sc.u_max, dt=sc.dt, **kw)
-
-
-def _str(sc, **kw):
-    return STRController(sc.s, u_max=sc.u_max, dt=sc.dt, **kw)
-
-
-def _mfac(sc, **kw):
-    return MFACController(sc.s, u_max=sc.u_max, dt=sc.dt, **kw)
-
-
-def _nn(sc, **kw):
-    pr, eye = sc.problem, np.eye(sc.s)
-    return NNGDCEController(
-        sc.s,
-        pr.n,
-        pr.p,
-        hidden_f=sc.hidden_f,
-        hidden_g=sc.hidden_g,
-        Q1=sc.q1 * eye,
-        Q2=sc.q2 * eye,
-        z0_bound=sc.z0_bound,
-        u_max=sc.u_max,
-        dt=sc.dt,
-        **kw,
-    )
-
-
-#: baseline -> (builder, grid of keyword arguments)
+#: baseline (its registered name) -> grid of its constructor's keyword arguments
 GRIDS = {
-    "MRAC": (_mrac, {"gamma": [0.1, 0.5, 1.0], "alpha": [0.1, 1.0]}),
-    "STR": (_str, {"lam": [0.95, 0.99, 0.999]}),
-    "MFAC": (_mfac, {"rho": [0.3, 1.0], "lambda_": [0.1, 0.5, 2.0]}),
-    "NN-GD-CE": (_nn, {"eta": [0.1, 0.3, 1.0], "mu": [0.1, 1.0]}),
+    "MRAC": {"gamma": [0.1, 0.5, 1.0], "alpha": [0.1, 1.0]},
+    "STR": {"lam": [0.95, 0.99, 0.999]},
+    "MFAC": {"rho": [0.3, 1.0], "lambda_": [0.1, 0.5, 2.0]},
+    "NN-GD-CE": {"eta": [0.1, 0.3, 1.0], "mu": [0.1, 1.0]},
 }
 
 
@@ -81,12 +48,13 @@ def main(argv=None) -> None:
     parser.add_argument("--baselines", default=",".join(GRIDS))
     args = parser.parse_args(argv)
     for base in args.baselines.split(","):
-        build, grid = GRIDS[base]
         rows = []
-        for kw in settings(grid):
+        for kw in settings(GRIDS[base]):
             name = f"{base}{kw}"
             registry.register_controller(
-                name, lambda sc, kw=kw, build=build: build(sc, **kw), replace=True
+                name,
+                lambda sc, kw=kw, base=base: registry.build_controller(base, sc, **kw),
+                replace=True,
             )
             medians = {}
             for problem in TUNING_PROBLEMS:

@@ -9,6 +9,7 @@ nothing parses a name at run time. Register your own with
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 
 import numpy as np
@@ -71,7 +72,7 @@ def controller_names() -> tuple[str, ...]:
     return tuple(_FACTORIES)
 
 
-def build_controller(name: str, scenario: Scenario) -> PolicyIOSystem:
+def build_controller(name: str, scenario: Scenario, **settings) -> PolicyIOSystem:
     """The controller registered as ``name``, built for ``scenario``.
 
     Parameters
@@ -80,6 +81,11 @@ def build_controller(name: str, scenario: Scenario) -> PolicyIOSystem:
         One of :func:`controller_names`, e.g. ``"UKF-Dual"``.
     scenario : Scenario
         Supplies Q1, Q2, R, the input bound and the UT settings.
+    **settings
+        Keyword arguments of the controller's constructor in place of its
+        defaults, for the factories that take them (the baselines MRAC,
+        STR, MFAC and NN-GD-CE; docs/experiments/tune_baselines.py grids
+        them).
 
     Returns
     -------
@@ -90,7 +96,19 @@ def build_controller(name: str, scenario: Scenario) -> PolicyIOSystem:
         raise parameter_error(
             "controllers", "build_controller", f"be among {list(_FACTORIES)}", name
         )
-    return factory(scenario)
+    if not settings:
+        return factory(scenario)
+    try:
+        inspect.signature(factory).bind(scenario, **settings)
+    except TypeError:
+        raise parameter_error(
+            "settings",
+            "build_controller",
+            f"be keyword arguments the factory of {name!r} takes",
+            sorted(settings),
+            TypeError,
+        ) from None
+    return factory(scenario, **settings)
 
 
 def _idc_row(estimator: str, mode: str):
@@ -132,19 +150,21 @@ def _rls_ce(scenario: Scenario):
     )
 
 
-def _mrac(scenario: Scenario):
-    return MRACController(scenario.s, offset=True, u_max=scenario.u_max, dt=scenario.dt)
+def _mrac(scenario: Scenario, **settings):
+    return MRACController(
+        scenario.s, offset=True, u_max=scenario.u_max, dt=scenario.dt, **settings
+    )
 
 
-def _str(scenario: Scenario):
-    return STRController(scenario.s, u_max=scenario.u_max, dt=scenario.dt)
+def _str(scenario: Scenario, **settings):
+    return STRController(scenario.s, u_max=scenario.u_max, dt=scenario.dt, **settings)
 
 
-def _mfac(scenario: Scenario):
-    return MFACController(scenario.s, u_max=scenario.u_max, dt=scenario.dt)
+def _mfac(scenario: Scenario, **settings):
+    return MFACController(scenario.s, u_max=scenario.u_max, dt=scenario.dt, **settings)
 
 
-def _nn_gd_ce(scenario: Scenario):
+def _nn_gd_ce(scenario: Scenario, **settings):
     eye, pr = np.eye(scenario.s), scenario.problem
     return NNGDCEController(
         scenario.s,
@@ -157,6 +177,7 @@ def _nn_gd_ce(scenario: Scenario):
         z0_bound=scenario.z0_bound,
         u_max=scenario.u_max,
         dt=scenario.dt,
+        **settings,
     )
 
 
