@@ -3,8 +3,9 @@
 ``np.linalg.solve``, ``inv`` and ``cholesky`` are Python wrappers (argument
 conversion, dtype and shape checks, an ``errstate`` block) around the
 gufuncs of ``numpy.linalg._umath_linalg``. At the s x s sizes of the law
-(11) and the Kalman gain the wrapper costs about 3 us a call, three times
-the work, and the live loop makes three such calls a step. The functions
+(11) and the Kalman gain the wrapper costs more than the work it wraps
+(docs/performance.md has the times), and the live loop makes three such
+calls a step. The functions
 here call the same gufuncs for float64 stacks the package made itself, in
 the same ``errstate`` (so results are the same bits and a singular matrix
 raises the same ``LinAlgError``), and fall back to ``np.linalg`` where

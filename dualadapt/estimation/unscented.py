@@ -213,7 +213,7 @@ def _rowwise(op, rows: np.ndarray, row: np.ndarray) -> np.ndarray:
         ``op(rows, row[..., None, :])``. For a batch it is taken over each
         trial's n d elements in one line against ``row`` tiled n times: the
         broadcast form runs numpy's inner loop over the short last axis d
-        (2 or 4 here) and is four times slower. The same operations either
+        (2 or 4 here) and is slower (docs/performance.md). The same operations either
         way, so the same bits.
     """
     *batch, n, d = rows.shape

@@ -12,12 +12,14 @@ A classic small test of dual control: regulation to zero of an integrator
 whose gain is learnt from the same data the controller generates, where
 certainty-equivalence, cautious and dual laws differ.
 
-A :class:`~dualadapt.study.problem.Problem` has one plant, so the gain is
-fixed per problem: the true b is the prior mean b0, and P0 is recorded as
-the prior variance of the Bayesian problem the source poses (no controller
-of this package reads it; the neural controllers have their own prior on
-their weights). For b drawn per trial, build problems with
-``integrator_problem`` for a set of gains.
+In ``integrator-unknown-gain`` (:func:`integrator_problem`) the gain is
+fixed: the true b is the prior mean b0, and b0, P0 are recorded in the
+problem's ``params`` as the prior of the Bayesian problem the source poses.
+The one-weight rows of :mod:`dualadapt.study.registry` (Gain-CE,
+Gain-Cautious, Gain-IDC-Dual) read them as their prior, b_hat = b0,
+P = P0; the neural rows ignore them and use their own prior on the network
+weights. ``integrator-random-gain`` (:func:`random_gain_problem`) draws
+b ~ N(b0, P0) per trial, the Bayesian problem itself.
 """
 
 from __future__ import annotations
@@ -181,7 +183,9 @@ def integrator_problem(b0: float = 1.0, P0: float = 1.0) -> Problem:
             "sigma = 0.1 (variance 0.01) is ours (the source's examples not "
             "checked). The true gain is fixed per problem at b = b0 (one plant per "
             "problem); b ~ N(b0, P0) is the source's prior, recorded as the "
-            "params b0 and P0, which no controller of the package reads. "
+            "params b0 and P0; the one-weight rows (Gain-CE, Gain-Cautious, "
+            "Gain-IDC-Dual) start from them (b_hat = b0, P = P0), the neural "
+            "rows have their own prior on the network weights. "
             "P0 = 1 (prior std equal to the mean, b0 / sqrt(P0) = 1) is ours, "
             "a prior loose enough for caution and probing to matter. y(0) = 1 "
             "so that there is something to regulate; the cost includes the "

@@ -252,7 +252,8 @@ register_controller("MFAC", _mfac)
 register_controller("NN-GD-CE", _nn_gd_ce)
 assert tuple(PAPER_TABLE1) == controller_names()[:6]  # the paper's row order
 
-#: The default table: the paper's six rows and the known-model lower bound.
+#: The default table: the paper's six rows and the Known-model reference (the
+#: same law with the true f and G).
 CONTROLLERS = (*PAPER_TABLE1, "Known-model")
 
 #: The controllers registered by the package, in table order.

@@ -1,6 +1,6 @@
 """Comparison controllers, one module per family, each a policy and an I/O system.
 
-- :mod:`.known_model`: the IDC law with the true f and G (the lower bound).
+- :mod:`.known_model`: the IDC law with the true f and G (a reference).
 - :mod:`.rls_ce`: classical certainty-equivalence adaptive control, RLS on ARX.
 - :mod:`.mrac`: discrete model-reference adaptive control (Astrom & Wittenmark
   Ch. 5), normalised-gradient or MIT rule.

@@ -429,7 +429,8 @@ class MFACController(PolicyIOSystem):
         Off-diagonal bound: ``|phi_ij| > b1`` (i != j) resets phi_ij
         (default 0.5).
     b2 : float
-        Diagonal lower bound: ``|phi_ii| < b2`` resets phi_ii (default 0.01).
+        Diagonal lower bound: ``|phi_ii| < b2`` resets phi_ii (default 0.01;
+        for s >= 2 below the papers' convergence condition, see Notes).
     alpha : float
         Diagonal upper bound factor, alpha >= 1: ``|phi_ii| > alpha b2`` resets
         phi_ii (default 1000, i.e. 10; ``inf``: no upper bound).
@@ -497,13 +498,20 @@ class MFACController(PolicyIOSystem):
     Phi1 = I (any non-zero diagonal of the right sign is admissible, and
     the step is normalised, so its scale matters little for diagonal gains
     of order 0.1 to 10); eta = mu = rho = 1, the plain projection step and
-    the full normalised control step; lambda = 0.5, measured on a
-    first-order plant y(k+1) = 0.9 y(k) + 0.5 u(k): smaller values track a
-    smooth reference slightly better but, on an unfiltered square wave,
-    drive the estimate out of its bounds (lambda = 0.1: 12 resets and a
-    last-quarter cost 8x that of lambda = 0.5); b2 = 0.01 and
-    alpha b2 = 10 leave each diagonal gain free over three decades, and
-    b1 = 0.5 allows moderate coupling where ``Phi1`` gives it a sign.
+    the full normalised control step; lambda = 0.5, the best of the grid
+    of docs/baselines.md (``docs/experiments/tune_baselines.py``; a smaller
+    lambda takes larger input steps, which can drive the estimate out of
+    its bounds); b2 = 0.01 and alpha b2 = 10 leave each diagonal gain free
+    over three decades, and b1 = 0.5 allows moderate coupling where
+    ``Phi1`` gives it a sign.
+
+    **The default bounds break the convergence condition** b2 > b1
+    (2 alpha + 1)(s - 1) of step 2 for every s >= 2: with b1 = 0.5 and
+    alpha = 1000 it asks for b2 > 1000.5 (s - 1), against b2 = 0.01. Only
+    for s = 1 (where it reads b2 > 0) do the defaults satisfy it. A MIMO
+    controller with the defaults therefore runs outside the convergence
+    theorem; the defaults are kept because the suite's comparison
+    (docs/baselines.md) was made with them.
 
     The one-step CFDL law acts as an integral controller, u(k) = u(k-1) +
     K (y* - y(k)): on a plant y(k+1) = a y(k) + b u(k) the closed-loop

@@ -483,18 +483,16 @@ class MRACController(PolicyIOSystem):
     y_m (s), psi_y (s), y_prev (s), r_prev (s), k]``. python-control
     ``params`` at simulation time: ``u_max``.
 
-    Defaults (gamma = 0.5, alpha = 0.1, tau_m = 0.02 s), measured on
-    y(k+1) = 0.9 y(k) + 0.5 u(k) + e(k+1), e ~ N(0, 0.0015), dt = 0.02,
-    the preset's filtered 0.5 Hz square wave, 2000 samples, 8 noise
-    sequences: last-quarter tracking cost 1.32 times the known-model
-    controller's (1.11 with a_m = 0, 1.15 with a_m = 0.2: the model's lag
-    makes most of the gap); gamma = 0.2 converges slower (first quarter
-    3.1 against 1.9), gamma = 1 is noisier (1.44); the MIT rule with the
-    same gamma 1.55. On the paper scenario (Section IV plant, coupled and
-    with a constant term, u_max = 4, 40 trials) the law needs ``offset``:
-    median C 10.8 with it (RLS-CE 11.4, known model 0.38) and about 350
-    without; gamma = 1 diverges there, the plant's b ~ 2 making gamma b
-    ~ 2.
+    Defaults: gamma = 0.5, alpha = 0.1, the best of the grid of
+    docs/baselines.md (``docs/experiments/tune_baselines.py``); tau_m =
+    0.02 s (``MRAC_TAU_M``), a fast model, since its lag adds to the cost C
+    measured against y_d. A smaller gamma adapts more slowly, a larger one
+    is noisier; with the normalised rule the effective step is about
+    gamma b for an input gain b, so gamma = 1 on a plant with b ~ 2 (the
+    paper plant) is at the edge of stability. A plant with a constant term
+    (f(0) != 0, the paper plant) needs ``offset=True``: without theta3 the
+    law cannot hold the output where f pushes it. The measured costs are in
+    docs/baselines.md.
 
     Examples
     --------
