@@ -202,3 +202,81 @@ def test_bound_input_is_the_one_clip():
     u = np.array([[-5.0, 0.3], [2.0, 9.0]])
     np.testing.assert_array_equal(da.control.bound_input(u, 1.0), [[-1, 0.3], [1, 1]])
     assert da.control.bound_input(u, None) is u
+
+
+def _fresh_step(name, x, inp, params):
+    """(u, next state vector) as a new controller computes them: no memo."""
+    ctrl = da.build_controller(name, SHORT)
+    policy = ctrl.policy.with_params(**params) if params else ctrl.policy
+    u, new, _ = policy.advance(ctrl.unpack(x.copy()), *ctrl.policy_inputs(inp.copy()))
+    return np.array(u), ctrl.pack(new)
+
+
+@pytest.mark.parametrize("name", ["UKF-Dual", "EKF-HCE", "RLS-CE", "MFAC", "STR"])
+def test_the_memo_never_answers_for_another_step(name):
+    """python-control's call pattern, interleaved: inside ``interconnect`` the
+    output function runs several times per step (first with the plant's
+    outputs still 0, then until the signals settle) before the update
+    function, with states, inputs and params that change between calls."""
+    ctrl = da.build_controller(name, SHORT)
+    a = ctrl.initial_state(rng=1)
+    zeroed, inp = np.array([0.0, 0.0, 0.3, -0.3]), np.array([0.1, -0.2, 0.3, -0.3])
+    b = _fresh_step(name, _fresh_step(name, a, inp, {})[1], inp[::-1].copy(), {})[1]
+    big = int(np.float64(4.0).view(np.int64))  # the bytes of 4.0 as an int64
+    calls = [  # (function, state, inputs, params)
+        ("out", a, zeroed, {}),
+        ("out", a, inp, {}),
+        ("out", b, inp, {}),
+        ("out", a, inp, {}),
+        ("upd", b, inp, {}),
+        ("upd", a, inp, {}),
+        ("out", a, 100 * inp, {"u_max": 4.0}),
+        ("out", a, 100 * inp, {"u_max": big}),  # not the same bound as 4.0
+        ("upd", a, 100 * inp, {"u_max": big}),
+        ("upd", a, 100 * inp, {}),
+        ("out", b, zeroed, {"u_max": 0.5}),
+        ("upd", a, zeroed, {}),
+        ("upd", b, zeroed, {"u_max": 0.5}),
+        ("out", b, inp, {}),
+    ]
+    for i, (fn, x, u_in, params) in enumerate(calls):
+        u_ref, next_ref = _fresh_step(name, x, u_in, params)
+        if fn == "out":
+            got = ctrl.outfcn(0.02 * i, x.copy(), u_in.copy(), params)
+            np.testing.assert_array_equal(got, u_ref, err_msg=f"call {i}")
+        else:
+            got = ctrl.updfcn(0.02 * i, x.copy(), u_in.copy(), params)
+            np.testing.assert_array_equal(got, next_ref, err_msg=f"call {i}")
+
+
+@pytest.mark.parametrize("name", ["UKF-Dual", "MFAC"])
+def test_the_memo_survives_a_caller_that_reuses_its_arrays(name):
+    """A caller's buffer, rewritten after the call, or an output it edits in
+    place must not change what the memo hands back later."""
+    ctrl = da.build_controller(name, SHORT)
+    a = ctrl.initial_state(rng=1)
+    inp = np.array([0.1, -0.2, 0.3, -0.3])
+    u_ref, next_ref = _fresh_step(name, a, inp, {})
+    buf, buf_in = a.copy(), inp.copy()
+    ctrl.outfcn(0.0, buf, buf_in, {})
+    ctrl.updfcn(0.0, buf, buf_in, {})
+    buf[:], buf_in[:] = 0.5, 7.0  # an in-place loop moves on
+    ctrl.outfcn(0.0, a.copy(), inp.copy(), {})[:] = 99.0  # edited by the caller
+    np.testing.assert_array_equal(ctrl.outfcn(0.0, a.copy(), inp.copy(), {}), u_ref)
+    np.testing.assert_array_equal(ctrl.updfcn(0.0, a.copy(), inp.copy(), {}), next_ref)
+    # a state the system created is stepped from its own record; the same
+    # holds after the caller rewrote the vector it was returned in
+    x1 = ctrl.updfcn(0.0, a.copy(), inp.copy(), {})
+    x2_ref = _fresh_step(name, x1, inp, {})[1]
+    mine = x1.copy()
+    x1[:] = 0.5
+    np.testing.assert_array_equal(ctrl.updfcn(0.02, mine, inp.copy(), {}), x2_ref)
+
+
+def test_a_user_policy_that_keeps_its_output_in_its_state():
+    """``_ProportionalPolicy`` stores u itself as ``last``: an edited u must
+    not leak into the next state."""
+    ctrl = da.PolicyIOSystem(_ProportionalPolicy(), dt=0.02, name="p")
+    x, inp = np.zeros(2), np.array([0.25, 1.0])
+    ctrl.outfcn(0.0, x, inp, {})[:] = 99.0
+    np.testing.assert_array_equal(ctrl.updfcn(0.0, x, inp, {}), [1.0, 0.375])

@@ -14,7 +14,11 @@ python-control evaluates a subsystem's output function several times per
 step inside ``ct.interconnect`` (its fixed-point search), then its update
 function once. :class:`PolicyIOSystem` memoises the policy step per
 (state, input, params), so each step's estimator update is computed once,
-and the state moves on exactly once per sample.
+and the state moves on exactly once per sample. The key holds the values
+of all three (the bytes with their dtype and shape), not the time: a
+policy never sees t, its step count lives in its state. The memo keeps
+copies of what it was given and hands out copies, so a caller that
+rewrites its arrays in place cannot change what it returns later.
 """
 
 from __future__ import annotations
@@ -373,11 +377,22 @@ def check_controller(controller, owner: str) -> None:
         )
 
 
-def _params_key(params: dict) -> tuple:
-    return tuple(
-        (key, np.asarray(value).tobytes() if value is not None else None)
-        for key, value in sorted(params.items())
-    )
+def _params_key(params: dict) -> tuple | None:
+    """``params`` by value, hashable; None where a value has no such key.
+
+    The bytes alone would not do: 4.0 and the int64 with its bits share
+    them, as do arrays of two shapes.
+    """
+    key = []
+    for name, value in sorted(params.items()):
+        if value is None:
+            key.append((name, None))
+            continue
+        arr = np.asarray(value)
+        if arr.dtype.hasobject:  # its bytes are addresses, not values
+            return None
+        key.append((name, arr.dtype.str, arr.shape, arr.tobytes()))
+    return tuple(key)
 
 
 class PolicyIOSystem(ct.NonlinearIOSystem):
@@ -563,16 +578,19 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
         return self._policy.state_type(**values)
 
     # -- python-control callbacks -------------------------------------------
-    def _policy_for(self, params) -> Policy:
-        """The policy with python-control's run-time ``params`` applied."""
+    def _policy_for(self, params) -> tuple[Policy, tuple | None]:
+        """The policy with python-control's run-time ``params`` applied, and
+        the key of those params (None: not memoisable)."""
         names = self._policy.param_names
         given = {k: v for k, v in (params or {}).items() if k in names}
         if not given:
-            return self._policy
+            return self._policy, ()
         key = _params_key(given)
+        if key is None:
+            return self._policy.with_params(**given), None
         if key not in self._policies:
             self._policies[key] = self._policy.with_params(**given)
-        return self._policies[key]
+        return self._policies[key], key
 
     def policy_inputs(self, inputs: np.ndarray):
         """(y_k, y_d,k+1) from the input vector; y_k is NaN where ``valid`` is 0.
@@ -593,29 +611,34 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
         return y, y_d
 
     def _advance(self, vector, inputs, params):
+        """``(u, new state, params key)`` of the step from ``vector``."""
         vector = np.ascontiguousarray(vector, dtype=float)
         inputs = np.ascontiguousarray(inputs, dtype=float)
-        policy = self._policy_for(params)
-        key = (vector.tobytes(), inputs.tobytes(), id(policy))
-        result = self._steps.get(key)
+        policy, params_key = self._policy_for(params)
+        key = (vector.tobytes(), inputs.tobytes(), params_key)
+        result = None if params_key is None else self._steps.get(key)
         if result is None:
             # a state this system created keeps what packing drops (cached
-            # network evaluations); any other vector is unpacked
-            state = self._states.get(key[0])
+            # network evaluations); any other vector is unpacked from a
+            # copy, so that no result holds a view of the caller's array
+            state = self._states.get(key[0::2])
             if state is None:
-                state = self.unpack(vector)
-            result = policy.advance(state, *self.policy_inputs(inputs))
+                state = self.unpack(vector.copy())
+            u, new, _ = policy.advance(state, *self.policy_inputs(inputs.copy()))
+            result = (np.array(u, dtype=float), new)  # u kept apart from new
             self.n_evaluations += 1
-            _remember(self._steps, key, result)
-        return result
+            if params_key is not None:
+                _remember(self._steps, key, result)
+        return (*result, params_key)
 
     def _output(self, t, vector, inputs, params):
-        return self._advance(vector, inputs, params)[0]
+        return self._advance(vector, inputs, params)[0].copy()
 
     def _update(self, t, vector, inputs, params):
-        _, new, _ = self._advance(vector, inputs, params)
+        _, new, params_key = self._advance(vector, inputs, params)
         new_vector = self.pack(new)
-        _remember(self._states, new_vector.tobytes(), new)
+        if params_key is not None:
+            _remember(self._states, (new_vector.tobytes(), params_key), new)
         self.n_updates += 1
         return new_vector
 
