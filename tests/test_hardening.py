@@ -149,8 +149,15 @@ def test_lost_sample_skips_correction_exactly():
     assert res.correction.lost and res.correction.skipped
     np.testing.assert_array_equal(res.z, z)  # z_hat keeps its prediction
     np.testing.assert_array_equal(res.P, P + 1e-8 * np.eye(65))  # P grows by Q_rho
-    np.testing.assert_array_equal(res.x, x_prev)  # the law uses the last good x
-    expected = core.law(core.evaluate(z, res.P, x_prev)[0], y_d)
+    # the filter's prediction y_{k|k-1} stands in for y_k in x_k (n = 1):
+    # the UT mean of F_i + G_i u_{k-1} over the sigma points of (z, P)
+    F, G = ev.F, ev.G
+    Y = F + np.einsum("ijk,k->ij", G, u_prev)
+    weights = core.estimator.weights
+    y_hat = Y[0] + weights.Wm[1:] @ (Y[1:] - Y[0])  # central-form UT mean
+    np.testing.assert_allclose(res.x, y_hat, rtol=1e-9, atol=1e-12)
+    assert res.substituted == 1  # x_k holds it: no correction at k + 1
+    expected = core.law(core.evaluate(z, res.P, res.x)[0], y_d)
     np.testing.assert_array_equal(res.u, expected)
 
 
@@ -201,10 +208,12 @@ def test_ten_percent_lost_samples_still_track_natively():
     clean, _ = _lossy_trial_costs(0.0, seeds)
     lossy, counts = _lossy_trial_costs(0.1, seeds)
     assert counts[:, 0].sum() > 0.05 * 125 * 12
-    # tracking: measured 14.7 against 11.4 without losses (12 trials), far
-    # below an output that does not track (y = 0 costs sum ||y_d||^2 = 68)
-    assert np.median(lossy) < 1.6 * np.median(clean)
-    assert np.median(lossy) < 0.35 * float(np.sum(da.PAPER.reference()[:, :126] ** 2))
+    # a loss costs n + 1 = 2 corrections (dualadapt.control.lost_samples),
+    # so about a fifth of the learning: measured median 20.8 against 11.4
+    # without losses (12 trials), below an output that does not track
+    # (y = 0 costs sum ||y_d||^2 = 68)
+    assert np.median(lossy) < 2.2 * np.median(clean)
+    assert np.median(lossy) < 0.4 * float(np.sum(da.PAPER.reference()[:, :126] ** 2))
 
 
 def test_ten_percent_lost_samples_through_python_control():
@@ -228,7 +237,8 @@ def test_ten_percent_lost_samples_through_python_control():
     )
     np.testing.assert_allclose(resp.outputs, native.y, atol=1e-9)
     assert ctrl.unpack(resp.states[2:, -1]).counts[0] == lost[:-1].sum()
-    assert float(native.cost) < 0.35 * float(np.sum(sc.reference()[:, :126] ** 2))
+    # tracks (measured C = 25.2 against 68 for y = 0)
+    assert float(native.cost) < 0.45 * float(np.sum(sc.reference()[:, :126] ** 2))
 
 
 def _random_plant(rng, s, n, p):

@@ -43,7 +43,8 @@ from .policy import (
     check_input_bound,
     initial_weights,
 )
-from .strategies import ESTIMATORS
+from .lost_samples import is_lost, regressor_holds_substitute, substitute_lost
+from .strategies import ESTIMATORS, predicted_output
 
 __all__ = ["DualIDCController", "IDCCore", "IDCState", "StepResult"]
 
@@ -72,6 +73,9 @@ class StepResult(NamedTuple):
         y_k was lost (NaN or inf).
     repaired : ndarray of bool, shape (...)
         P_{k+1|k} was not positive definite and was repaired.
+    substituted : ndarray, shape (...)
+        How many regressors from x_k on hold a predicted output in place of
+        a lost one (:mod:`dualadapt.control.lost_samples`).
     """
 
     u: np.ndarray
@@ -82,6 +86,7 @@ class StepResult(NamedTuple):
     correction: Correction | None
     lost: np.ndarray
     repaired: np.ndarray
+    substituted: np.ndarray
 
 
 class IDCState(NamedTuple):
@@ -100,6 +105,10 @@ class IDCState(NamedTuple):
     counts : ndarray, shape (..., 3)
         Lost samples, skipped corrections (lost samples included) and
         repaired covariances so far.
+    substituted : ndarray, shape (...)
+        How many regressors from x_{k-1} on hold a predicted output in place
+        of a lost one; no correction runs until it is 0
+        (:mod:`dualadapt.control.lost_samples`).
     evaluation : NamedTuple or None
         The estimator's ``evaluate(z, P, x_prev)`` if known (not packed into
         the I/O system's state vector: a cache).
@@ -111,6 +120,7 @@ class IDCState(NamedTuple):
     u_prev: np.ndarray
     k: int
     counts: np.ndarray
+    substituted: np.ndarray
     evaluation: tuple | None = None
 
 
@@ -156,7 +166,8 @@ class IDCCore:
 
     @property
     def state_fields(self) -> tuple:
-        """The packed state: z_hat, P, x, u_prev, k and the three counters."""
+        """The packed state: z_hat, P, x, u_prev, k, the three counters and
+        the regressors still to come that hold a substituted output."""
         N, s, dx = self.layout.n_weights, self.layout.s, self.layout.regressor.dim
         return (
             StateField("z", (N,), label="z_hat"),
@@ -165,6 +176,7 @@ class IDCCore:
             StateField("u_prev", (s,)),
             StateField("k", (), integer=True),
             StateField("counts", (3,), labels=("n_lost", "n_skipped", "n_repaired")),
+            StateField("substituted", ()),
         )
 
     def with_params(self, mode=None, Q3=None, u_max=_KEEP) -> IDCCore:
@@ -253,8 +265,25 @@ class IDCCore:
         """Diagonal of Q4 = Q1 + Q3, the weight of the caution terms (6)."""
         return self.q1 + self.q3
 
-    def step(self, z, P, x_prev, u_prev, y, y_d, *, correct=True, evaluation=None):
+    def step(
+        self,
+        z,
+        P,
+        x_prev,
+        u_prev,
+        y,
+        y_d,
+        *,
+        correct=True,
+        evaluation=None,
+        substituted=0,
+    ):
         """Advance the controller by one sample.
+
+        A lost y_k follows the package's rule
+        (:mod:`dualadapt.control.lost_samples`): x_k holds the model's
+        prediction y_{k|k-1} in its place, and no correction runs while the
+        regressor it pairs with y_k holds such a prediction.
 
         Parameters
         ----------
@@ -265,7 +294,7 @@ class IDCCore:
         u_prev : ndarray, shape (..., s)
             Applied input u_{k-1}.
         y : ndarray, shape (..., s)
-            Measurement y_k.
+            Measurement y_k; NaN or inf marks a lost sample.
         y_d : ndarray, shape (..., s)
             Reference y_d,k+1.
         correct : bool
@@ -273,24 +302,38 @@ class IDCCore:
         evaluation : NamedTuple, optional
             ``evaluate(z, P, x_prev)`` if already known (the previous step's
             ``StepResult.evaluation``); recomputed when None.
+        substituted : int or ndarray, shape (...)
+            How many regressors from x_{k-1} on hold a predicted output
+            (the previous step's ``StepResult.substituted``; 0: none).
 
         Returns
         -------
         StepResult
         """
         info = None
+        lost = is_lost(y)
+        held = np.asarray(substituted) > 0  # x_{k-1} holds a prediction
+        y_in_x = y
         if correct:
             if evaluation is None:
                 evaluation = self.evaluate(z, P, x_prev)[0]
-            z, P, info = self.correct(z, P, evaluation, u_prev, y)
-        x = self.layout.regressor.shift(x_prev, y, u_prev)  # x_k
-        lost = ~np.isfinite(y).all(axis=-1)
-        if lost.any():
-            # a lost y_k cannot enter x_k: the law acts on the last good one
-            x = np.where(lost[..., None], x_prev, x)
+            # no correction that pairs y_k with a predicted sample in x_{k-1}
+            y_seen = np.where(held[..., None], np.nan, y) if held.any() else y
+            z, P, info = self.correct(z, P, evaluation, u_prev, y_seen)
+            if lost.any():  # y_{k|k-1} stands in for a lost y_k in x_k
+                y_hat = predicted_output(info, evaluation, u_prev)
+                y_in_x = substitute_lost(y, lost, y_hat)
+        elif lost.any():  # k = 0: no prediction yet, so the last output
+            y_in_x = substitute_lost(
+                y, lost, self.layout.regressor.latest_output(x_prev)
+            )
+        x = self.layout.regressor.shift(x_prev, y_in_x, u_prev)  # x_k
+        if lost.any() or held.any():
+            n = self.layout.regressor.n
+            substituted = regressor_holds_substitute(substituted, lost, n)
         evaluation, P, repaired = self.evaluate(z, P, x)
         u = self.law(evaluation, y_d)
-        return StepResult(u, z, P, x, evaluation, info, lost, repaired)
+        return StepResult(u, z, P, x, evaluation, info, lost, repaired, substituted)
 
     def initial_weights(self, batch: tuple = (), rng=None) -> np.ndarray:
         """z_0 with i.i.d. U(-z0_bound, z0_bound) elements, shape ``(*batch, N)``.
@@ -341,7 +384,13 @@ class IDCCore:
         P = np.broadcast_to(P0, (*batch, *P0.shape)).copy()
         zeros = np.zeros
         return IDCState(
-            z0, P, zeros((*batch, dx)), zeros((*batch, s)), 0, zeros((*batch, 3))
+            z0,
+            P,
+            zeros((*batch, dx)),
+            zeros((*batch, s)),
+            0,
+            zeros((*batch, 3)),
+            zeros(batch),
         )
 
     def advance(self, state: IDCState, y, y_d):
@@ -375,6 +424,7 @@ class IDCCore:
             y_d,
             correct=state.k >= 1,
             evaluation=state.evaluation,
+            substituted=state.substituted,
         )
         counts = state.counts
         skipped = None if res.correction is None else res.correction.skipped
@@ -390,7 +440,16 @@ class IDCCore:
             if skipped is not None:
                 counts[..., 1] += skipped
             counts[..., 2] += res.repaired
-        new = IDCState(res.z, res.P, res.x, res.u, state.k + 1, counts, res.evaluation)
+        new = IDCState(
+            res.z,
+            res.P,
+            res.x,
+            res.u,
+            state.k + 1,
+            counts,
+            res.substituted,
+            res.evaluation,
+        )
         innovation = None if res.correction is None else res.correction.innovation
         trace_P = self.estimator.covariance(res.P).trace(axis1=-2, axis2=-1)
         return res.u, new, Diagnostics(trace_P, innovation)
@@ -481,8 +540,11 @@ class DualIDCController(PolicyIOSystem):
         lost (inside ``ct.interconnect`` a NaN cannot mark it: the
         fixed-point search never settles on NaN). On a lost sample the
         correction is skipped (z_hat keeps its prediction, P grows by
-        Q_rho), the law acts on the last good regressor, and ``n_lost``
-        counts it. Natively, NaN or inf in y_k means the same.
+        Q_rho), the model's prediction y_{k|k-1} stands in for y_k in the
+        regressor, no correction runs while the regressor holds it (n
+        samples), and ``n_lost`` counts the loss
+        (:mod:`dualadapt.control.lost_samples`). Natively, NaN or inf in
+        y_k means the same.
     dt : float
         Sampling period (s).
     name : str, optional

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..estimation.covariance import robust_sigma_factor
 from ..estimation.extended import ekf_correct, measurement_jacobian
+from ..estimation.predictive import Correction
 from ..estimation.square_root import sqrt_ut_correct
 from ..estimation.unscented import UTWeights, ut_correct
 from ..model.affine import affine_output
@@ -32,6 +33,7 @@ __all__ = [
     "SigmaEvaluation",
     "SquareRootEstimator",
     "UnscentedEstimator",
+    "predicted_output",
 ]
 
 
@@ -408,6 +410,33 @@ def _residual(y, evaluation, u_prev):
     if evaluation.f0 is None:
         return y
     return y - affine_output(evaluation.f0, evaluation.G0, u_prev)
+
+
+def predicted_output(correction: Correction, evaluation, u_prev) -> np.ndarray:
+    """The model's one-step prediction y_{k|k-1} of (5), nominal part included.
+
+    A correction's ``y_hat`` is the networks' share of the prediction (the
+    nominal f0 + G0 u_{k-1} is taken out of y_k first, :func:`_residual`);
+    this adds it back, for what stands in for a lost y_k.
+
+    Parameters
+    ----------
+    correction : Correction
+        The correction made with y_k (its ``y_hat`` is defined even where
+        y_k was lost).
+    evaluation : NamedTuple
+        The estimator's evaluation at the regressor x_{k-1} that the
+        correction used.
+    u_prev : ndarray, shape (..., s)
+        Applied input u_{k-1}.
+
+    Returns
+    -------
+    ndarray, shape (..., s)
+    """
+    if evaluation.f0 is None:
+        return correction.y_hat
+    return correction.y_hat + affine_output(evaluation.f0, evaluation.G0, u_prev)
 
 
 def _with_nominal(terms: LawTerms, evaluation) -> LawTerms:
