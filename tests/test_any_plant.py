@@ -36,7 +36,34 @@ def test_closed_loop_takes_nlsys_and_ss_plants_without_noise_inputs():
         ),
     ]:
         loop = da.closed_loop(plant, ctrl)
-        assert loop.input_labels == ["r[0]"] and loop.output_labels == ["y[0]", "u[0]"]
+        # the noise becomes output noise, held one sample (e[0] at k is e_{k+1})
+        assert loop.input_labels == ["r[0]", "e[0]"]
+        assert loop.output_labels == ["y[0]", "u[0]"]
+        assert loop.nstates == plant.nstates + ctrl.nstates + 1
+        assert loop.state_labels[-1].endswith("e_held[0]")
+
+
+@pytest.mark.parametrize("name", ["van-der-pol", "quadruple-tank-min-phase"])
+def test_the_python_control_loop_reproduces_the_native_noisy_trial(name):
+    """A plant without e[i] inputs: the native run adds output noise, and so
+    must the loop that closed_loop builds (van der Pol differed by 0.076)."""
+    sc = da.Scenario.for_problem(da.problems.get_problem(name)).with_(n_steps=40)
+    plant, ctrl = sc.plant(), sc.controller()
+    assert "e[0]" not in plant.input_labels  # the case this test is about
+    noise_seq, draw_seq = da.trial_streams(1)
+    noise = da.trial_noise(noise_seq, sc.s, sc.n_steps, sc.noise_var)
+    z0 = ctrl.initial_weights(draw_seq)
+    x0 = sc.initial_plant_state()
+    x0 = np.zeros(plant.nstates) if x0 is None else x0
+    native = da.run_closed_loop(plant, ctrl, sc.reference(), noise, z0, x0=x0)
+    loop = da.closed_loop(plant, ctrl)
+    X0 = np.concatenate([x0, ctrl.initial_state(z0=z0), np.zeros(sc.s)])
+    T = sc.dt * np.arange(sc.n_steps)
+    U = np.vstack([sc.reference()[:, 1:], noise])
+    resp = ct.input_output_response(loop, T, U, X0)
+    assert np.abs(noise).max() > 1e-3  # the noise is there to reproduce
+    np.testing.assert_allclose(resp.outputs[: sc.s], native.y, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(resp.outputs[sc.s :], native.u, rtol=0, atol=1e-9)
 
 
 def test_closed_loop_routes_the_valid_input():
@@ -208,7 +235,7 @@ def test_batched_and_per_trial_sampled_plants_give_the_same_trials():
 def test_print_shows_groups_not_every_label():
     text = str(da.DualIDCController(2, 1, 0, name="ctrl", u_max=4.0))
     assert (
-        "States (4298): z_hat[0..64], P[0..64,0..64], x[0..1], u_prev[0..1], k" in text
+        "States (4299): z_hat[0..64], P[0..64,0..64], x[0..1], u_prev[0..1], k" in text
     )
     assert "estimator ukf, mode dual: Q1 = I, Q2 = 0.01 I, Q3 = -0.7 I" in text
     assert "u_max = 4" in text and "z_hat[12]" not in text and len(text) < 800

@@ -32,7 +32,9 @@ def test_public_types():
     assert isinstance(c, ct.NonlinearIOSystem) and c.isdtime()
     assert issubclass(da.PredictiveUKF, fk.UnscentedKalmanFilter)
     N = 65
-    assert c.nstates == N + N * N + 2 + 2 + 1 + 3
+    # z, P, x, u_prev, k, the three counters, regressors holding a substitute
+    assert c.nstates == N + N * N + 2 + 2 + 1 + 3 + 1
+    assert c.state_labels[-1] == "substituted"
     assert c.state_labels[N] == "P[0,0]" and c.state_labels[N + 1] == "P[0,1]"
     assert c.input_labels == ["y[0]", "y[1]", "r[0]", "r[1]"]
     assert c.output_labels == ["u[0]", "u[1]"]
@@ -47,6 +49,7 @@ def test_state_layout_roundtrip(rng):
     np.testing.assert_array_equal(st.P, np.eye(65))
     assert st.k == 0 and not st.x_prev.any() and not st.u_prev.any()
     assert not st.counts.any() and st.counts.shape == (3,)
+    assert st.substituted.shape == () and st.substituted == 0
     np.testing.assert_array_equal(c.pack(st), x)
     # same seed, same z0: i.i.d. U(-0.2, 0.2)
     np.testing.assert_array_equal(c.initial_state(rng=5), c.initial_state(rng=5))
@@ -203,3 +206,16 @@ def test_innovation_timing_against_an_outside_computation(estimator):
         us.append(u)
         x = plant.step(x, u, noise[:, k])
     assert checked == sc.n_steps - 1
+
+
+def test_help_on_the_constructor_shows_our_parameters():
+    import pydoc
+
+    import control as ct
+
+    text = pydoc.render_doc(da.DualIDCController.__init__, renderer=pydoc.plaintext)
+    assert "Build a DualIDCController" in text and "Q3 :" in text and "u_max" in text
+    generic = (ct.NonlinearIOSystem.__init__.__doc__ or "").strip().splitlines()[0]
+    assert generic not in text  # python-control's own first line
+    for cls in (da.RLSCEController, da.MRACController, da.PolicyIOSystem):
+        assert cls.__init__.__doc__.startswith(f"Build a {cls.__name__}.")

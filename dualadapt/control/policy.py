@@ -23,6 +23,7 @@ rewrites its arrays in place cannot change what it returns later.
 
 from __future__ import annotations
 
+import inspect
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -438,6 +439,14 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
     every subsystem that reads them.
     """
 
+    def __init_subclass__(cls, **kwargs):
+        # help(Controller.__init__) shows our parameters, not python-control's
+        # generic NonlinearIOSystem text
+        super().__init_subclass__(**kwargs)
+        init = cls.__dict__.get("__init__")
+        if init is not None and not init.__doc__:
+            init.__doc__ = _constructor_doc(cls)
+
     def __init__(
         self,
         policy: Policy,
@@ -672,6 +681,15 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
             f"dt = {self.dt}",
         ]
         return "\n".join(lines)
+
+
+def _constructor_doc(cls) -> str:
+    """The docstring of ``cls.__init__``: the class's own, which documents
+    the constructor's parameters (numpydoc's convention)."""
+    return f"Build a {cls.__name__}.\n\n" + inspect.cleandoc(cls.__doc__ or "")
+
+
+PolicyIOSystem.__init__.__doc__ = _constructor_doc(PolicyIOSystem)
 
 
 def _remember(cache: OrderedDict, key, value, size: int = 8) -> None:

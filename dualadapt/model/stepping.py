@@ -27,7 +27,13 @@ from .broadcast import broadcasts
 from .plants import AffinePlant
 from .sampled import SampledSystem
 
-__all__ = ["BatchPlant", "PlantSignals", "batch_plant", "plant_signals"]
+__all__ = [
+    "BatchPlant",
+    "PlantSignals",
+    "batch_plant",
+    "output_noise_system",
+    "plant_signals",
+]
 
 
 class PlantSignals(NamedTuple):
@@ -338,3 +344,45 @@ def batch_plant(plant, s: int | None = None, owner: str = "run_closed_loop"):
         return _AffineBatch(plant, signals)
     _check_no_feedthrough(plant, np.zeros(plant.nstates), owner)
     return BatchPlant(plant, signals)
+
+
+def output_noise_system(s: int, dt: float, name: str = "output_noise"):
+    """The output noise of a plant without ``e[i]`` inputs, as an I/O system.
+
+    y_k = h(x_k) + e_k with e_0 = 0, the native simulation's rule
+    (:meth:`BatchPlant.output`), for ``ct.interconnect``: its input ``e[i]``
+    at step k is e_{k+1}, as a plant's own noise input would be, so it is
+    held for one sample (its state) before it reaches the output.
+
+    Parameters
+    ----------
+    s : int
+        Number of outputs.
+    dt : float
+        Sampling period, the plant's.
+    name : str
+        System name.
+
+    Returns
+    -------
+    ct.NonlinearIOSystem
+        Discrete; inputs ``y_plant[i]`` (h(x_k)) then ``e[i]`` (e_{k+1});
+        outputs ``y[i]`` (y_k); states ``e_held[i]`` (e_k, zero at k = 0).
+        Feedthrough from ``y_plant`` only.
+    """
+
+    def update(t, held, inputs, params):
+        return inputs[s:]  # e_{k+1}, added to y_{k+1}
+
+    def output(t, held, inputs, params):
+        return inputs[:s] + held  # y_k = h(x_k) + e_k
+
+    return ct.nlsys(
+        update,
+        output,
+        inputs=[f"y_plant[{i}]" for i in range(s)] + [f"e[{i}]" for i in range(s)],
+        outputs=[f"y[{i}]" for i in range(s)],
+        states=[f"e_held[{i}]" for i in range(s)],
+        dt=dt,
+        name=name,
+    )

@@ -23,7 +23,7 @@ import numpy as np
 from .. import preset
 from .._validation import dimension_error
 from ..control.policy import PolicyIOSystem, check_controller
-from ..model.stepping import batch_plant
+from ..model.stepping import batch_plant, output_noise_system
 from .scenario import PAPER, Scenario
 
 __all__ = [
@@ -367,8 +367,12 @@ def closed_loop(
 
     The plant's outputs ``y[i]`` feed the controller's measurement inputs,
     the controller's outputs feed the plant's ``u[i]``. The loop's inputs
-    are the controller's references, the plant's noise inputs ``e[i]`` if it
-    has them, and the controller's ``valid`` input if it has one.
+    are the controller's references, the noise ``e[i]`` and the
+    controller's ``valid`` input if it has one. The noise drives the plant's
+    own ``e[i]`` inputs where it has them; for a plant without them it is
+    output noise, y_k = h(x_k) + e_k with e_0 = 0, added by a third
+    subsystem (:func:`~dualadapt.model.stepping.output_noise_system`), so
+    the loop reproduces :func:`run_closed_loop`'s noisy trial either way.
 
     Parameters
     ----------
@@ -385,9 +389,11 @@ def closed_loop(
     Returns
     -------
     ct.InterconnectedSystem
-        Inputs ``r[i]`` (y_d,k+1), then ``e[i]`` (if the plant has them),
-        then ``valid`` (if the controller has it); outputs ``y[i]`` then
-        ``u[i]``; state [plant state, controller state].
+        Inputs ``r[i]`` (y_d,k+1), then ``e[i]`` (e_{k+1}), then ``valid``
+        (if the controller has it); outputs ``y[i]`` (the measured y_k)
+        then ``u[i]``; state [plant state, controller state], then, for a
+        plant without ``e[i]`` inputs, the held e_k (``e_held[i]``, zero at
+        k = 0: python-control pads a shorter initial state with zeros).
 
     Raises
     ------
@@ -403,23 +409,30 @@ def closed_loop(
     p_in, p_out = plant.input_labels, plant.output_labels
     c_in, c_out = controller.input_labels, controller.output_labels
     P, C = plant.name, controller.name
-    connections = [[f"{C}.{c_in[i]}", f"{P}.{p_out[sig.y[i]]}"] for i in range(s)]
-    connections += [[f"{P}.{p_in[sig.u[i]]}", f"{C}.{c_out[i]}"] for i in range(s)]
+    systems = [plant, controller]
+    y_out = [f"{P}.{p_out[sig.y[i]]}" for i in range(s)]  # the measured y_k
+    connections = [[f"{P}.{p_in[sig.u[i]]}", f"{C}.{c_out[i]}"] for i in range(s)]
     inplist = [f"{C}.{c_in[s + i]}" for i in range(s)]
     inputs = [f"r[{i}]" for i in range(s)]
     if sig.e is not None:
         inplist += [f"{P}.{p_in[sig.e[i]]}" for i in range(s)]
-        inputs += [f"e[{i}]" for i in range(s)]
+    else:  # output noise y_k = h(x_k) + e_k, as the native simulation adds it
+        E = f"{P}_output_noise"
+        systems.append(output_noise_system(s, plant.dt, E))
+        connections += [[f"{E}.y_plant[{i}]", y_out[i]] for i in range(s)]
+        inplist += [f"{E}.e[{i}]" for i in range(s)]
+        y_out = [f"{E}.y[{i}]" for i in range(s)]
+    inputs += [f"e[{i}]" for i in range(s)]
+    connections += [[f"{C}.{c_in[i]}", y_out[i]] for i in range(s)]
     if controller.valid_input:
         inplist.append(f"{C}.{c_in[2 * s]}")
         inputs.append("valid")
     return ct.interconnect(
-        [plant, controller],
+        systems,
         connections=connections,
         inplist=inplist,
         inputs=inputs,
-        outlist=[f"{P}.{p_out[sig.y[i]]}" for i in range(s)]
-        + [f"{C}.{c_out[i]}" for i in range(s)],
+        outlist=y_out + [f"{C}.{c_out[i]}" for i in range(s)],
         outputs=[f"y[{i}]" for i in range(s)] + [f"u[{i}]" for i in range(s)],
         name=name,
     )
