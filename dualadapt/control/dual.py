@@ -34,6 +34,7 @@ from ..model.basis import rbf_approximator
 from ..model.networks import NetworkLayout
 from ..model.nominal import NominalModel
 from .idc import MODES, q3_for_mode, solve_law, validate_weighting
+from .lost_samples import is_lost, regressor_holds_substitute, substitute_lost
 from .policy import (
     Diagnostics,
     PolicyIOSystem,
@@ -43,7 +44,6 @@ from .policy import (
     check_input_bound,
     initial_weights,
 )
-from .lost_samples import is_lost, regressor_holds_substitute, substitute_lost
 from .strategies import ESTIMATORS, predicted_output
 
 __all__ = ["DualIDCController", "IDCCore", "IDCState", "StepResult"]
