@@ -3,6 +3,7 @@
 import control as ct
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 import dualadapt as da
 
@@ -135,3 +136,55 @@ def test_batched_and_per_trial_integration_agree():
         u = rng.normal(size=(5, 2))
         one = slow.updfcn(k * dt, one, u[3], {})
     np.testing.assert_array_equal(xb[3], one)
+
+
+def oscillator_nlsys():
+    """A hardening oscillator whose rate w = u[0] is each trial's own."""
+
+    def upd(t, x, u, p):
+        w = u[..., 0]
+        return np.stack([w * x[..., 1], -w * (x[..., 0] + x[..., 0] ** 3)], axis=-1)
+
+    return ct.nlsys(upd, None, inputs=1, states=2, name="osc"), upd
+
+
+def test_one_fast_trial_among_200_is_as_accurate_as_alone():
+    """The stacked error test does not dilute one hard trial (issue 20).
+
+    scipy's RMS over all 200 x 2 components let the fast trial's error
+    grow about sqrt(200) = 14 times past its error alone; each trial is
+    now held to the tolerances it is held to alone, whatever its batch.
+    """
+    sys, upd = oscillator_nlsys()
+    dt, steps, rtol, atol = 0.1, 20, 1e-6, 1e-8
+    plant = da.sampled_system(sys, dt, rtol=rtol, atol=atol)
+    rng = np.random.default_rng(0)
+    x0 = rng.normal(scale=0.7, size=(200, 2))
+    u = rng.uniform(0.8, 1.2, size=(200, 1))
+    u[0] = 60.0  # trial 0 turns about 60 times faster than the others
+
+    def run(size):
+        x = x0[:size].copy()
+        for k in range(steps):
+            x = plant.step_batch(k * dt, x, u[:size])
+        return x[0]
+
+    alone, in_20, in_200 = run(1), run(20), run(200)
+    assert plant.batchable is True
+    exact = solve_ivp(
+        lambda t, x: upd(t, x, u[0], {}),
+        (0.0, steps * dt),
+        x0[0],
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-14,
+    ).y[:, -1]
+    err_alone = np.abs(alone - exact).max()
+    assert 1e-7 < err_alone < 1e-5  # the error the tolerances give alone
+    # in a batch of 200 as accurate as alone (it was 14 times worse) ...
+    assert np.abs(in_200 - exact).max() < 1.5 * err_alone
+    # ... so within the stated tolerance of its single integration, and
+    # of the same trial in a batch of 20: the grouping does not matter.
+    scale = atol + rtol * np.abs(alone).max()
+    np.testing.assert_allclose(in_200, alone, rtol=0, atol=scale)
+    np.testing.assert_allclose(in_200, in_20, rtol=0, atol=scale)

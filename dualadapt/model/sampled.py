@@ -11,7 +11,9 @@ output function at t_k.
 For Monte Carlo runs, :meth:`SampledSystem.step_batch` integrates a batch
 of trials at once, stacked in one ``solve_ivp`` call per interval, when the
 system's update function broadcasts over a leading batch axis (checked
-once, against single evaluations); otherwise trial by trial.
+once, against single evaluations); otherwise trial by trial. The stacked
+solve divides both tolerances by sqrt(B) (see ``_stacked_tolerances``),
+so that each trial is integrated at least as accurately as alone.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numbers
 
 import control as ct
 import numpy as np
-from scipy.integrate import OdeSolver, solve_ivp
+from scipy.integrate import LSODA, OdeSolver, solve_ivp
 
 from .._validation import check_positive_real, parameter_error
 from .broadcast import broadcasts
@@ -54,6 +56,51 @@ def _check_tolerance(value, name, owner):
     return check_positive_real(value, name, owner)
 
 
+def _stacked_tolerances(method, rtol, atol, batch):
+    """The tolerances that hold each of ``batch`` stacked trials to (rtol, atol).
+
+    scipy's own RK, Radau and BDF solvers accept a step when the RMS over
+    *all* components of error / (atol + rtol |y|) is at most 1. Over B
+    stacked trials of n states each that RMS is sqrt(mean_j e_j^2), with
+    e_j trial j's own RMS over its n components, so it only bounds each
+    e_j by sqrt(B): one hard trial among easy ones has its error diluted.
+    With both tolerances divided by sqrt(B) the accepted norm is
+    sqrt(sum_j e_j^2) <= 1, which bounds every e_j by 1, the test a
+    trial passes alone. Where one trial dominates, sqrt(sum_j e_j^2) is
+    its e_j and the steps are the ones it takes alone; where all are
+    alike the test is sqrt(B) times stricter than needed (for RK45 up to
+    about B^(1/10) times the steps, 1.7 at B = 200). LSODA's error test is a
+    weighted max norm, which already bounds each component, so its
+    tolerances are kept.
+
+    Parameters
+    ----------
+    method : str or OdeSolver subclass
+        The ``solve_ivp`` method.
+    rtol, atol : float
+        The tolerances asked of each trial.
+    batch : int
+        Number of trials stacked, B >= 1.
+
+    Returns
+    -------
+    rtol, atol : float
+        The tolerances to pass ``solve_ivp`` for the stacked ODE.
+
+    Examples
+    --------
+    >>> from dualadapt.model.sampled import _stacked_tolerances
+    >>> _stacked_tolerances("RK45", 1e-6, 1e-8, 100)
+    (1e-07, 1e-09)
+    >>> _stacked_tolerances("LSODA", 1e-6, 1e-8, 100)
+    (1e-06, 1e-08)
+    """
+    if method == "LSODA" or (isinstance(method, type) and issubclass(method, LSODA)):
+        return rtol, atol
+    scale = float(np.sqrt(batch))
+    return rtol / scale, atol / scale
+
+
 class SampledSystem(ct.NonlinearIOSystem):
     """A continuous ``ct.NonlinearIOSystem`` under a zero-order hold.
 
@@ -72,7 +119,7 @@ class SampledSystem(ct.NonlinearIOSystem):
     method : str or OdeSolver subclass
         ``solve_ivp`` method.
     rtol, atol : float
-        ``solve_ivp`` tolerances.
+        ``solve_ivp`` tolerances, per trial in :meth:`step_batch` too.
     name : str, optional
         System name (default: the continuous system's name + "$sampled").
     params : dict, optional
@@ -160,14 +207,15 @@ class SampledSystem(ct.NonlinearIOSystem):
             f"t in [{t:.6g}, {t + self.dt:.6g}] s: {message}"
         )
 
-    def _integrate(self, t, x0, fun):
+    def _integrate(self, t, x0, fun, batch=1):
+        rtol, atol = _stacked_tolerances(self.method, self.rtol, self.atol, batch)
         sol = solve_ivp(
             fun,
             (t, t + self.dt),
             x0,
             method=self.method,
-            rtol=self.rtol,
-            atol=self.atol,
+            rtol=rtol,
+            atol=atol,
             t_eval=(t + self.dt,),
         )
         if not sol.success or not np.all(np.isfinite(sol.y)):
@@ -198,6 +246,11 @@ class SampledSystem(ct.NonlinearIOSystem):
     def step_batch(self, t, x, u, params=None) -> np.ndarray:
         """x(t_{k+1}) for a batch of trials: one stacked solve, or one per trial.
 
+        The stacked solve runs with the tolerances of
+        ``_stacked_tolerances``, so each trial's error is held to
+        ``rtol`` and ``atol`` as when it is integrated alone, whatever the
+        other trials in the batch.
+
         Parameters
         ----------
         t : float
@@ -226,7 +279,8 @@ class SampledSystem(ct.NonlinearIOSystem):
             dx = self.continuous.updfcn(tau, flat.reshape(shape), u, merged)
             return np.asarray(dx, dtype=float).reshape(-1)
 
-        return self._integrate(t, x.reshape(-1), fun).reshape(shape)
+        # Tolerances per trial, not per stack: see _stacked_tolerances.
+        return self._integrate(t, x.reshape(-1), fun, batch=shape[0]).reshape(shape)
 
     @property
     def batchable(self) -> bool | None:
@@ -255,7 +309,8 @@ def sampled_system(
     method : str or OdeSolver subclass
         ``scipy.integrate.solve_ivp`` method for a nonlinear system.
     rtol, atol : float
-        ``solve_ivp`` tolerances.
+        ``solve_ivp`` tolerances, which each trial of a batch stacked by
+        :meth:`SampledSystem.step_batch` is held to as well.
     name : str, optional
         Name of the sampled system.
     params : dict, optional
