@@ -20,8 +20,11 @@ __all__ = [
     "check_covariance",
     "check_diagonal",
     "check_matrix",
+    "check_nonnegative_real",
     "check_positive_int",
     "check_positive_real",
+    "check_real",
+    "check_unit_interval",
     "describe",
     "dimension_error",
     "parameter_error",
@@ -115,15 +118,104 @@ def check_positive_int(value, name: str, owner: str, *, minimum: int = 1) -> int
     return int(value)
 
 
-def check_positive_real(value, name: str, owner: str) -> float:
-    """Return ``value`` as ``float`` if it is a finite real number > 0."""
+def check_real(value, name: str, owner: str, expectation: str, accept) -> float:
+    """Return ``value`` as ``float`` if it is a real number that ``accept`` takes.
+
+    The one check of a real parameter; the others below are its instances.
+
+    Parameters
+    ----------
+    value : object
+        The parameter's value; ``bool`` is not taken for a number.
+    name, owner : str
+        Parameter and owner names used in the error message.
+    expectation : str
+        What the message says the value must be (``"be a real number in
+        (0, 1]"``).
+    accept : callable
+        ``accept(value) -> bool`` for a real ``value``; NaN must fail it.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ct.ControlArgument
+        If ``value`` is not a real number.
+    ValueError
+        If ``accept(value)`` is false.
+    """
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise parameter_error(
-            name, owner, "be a real number > 0", value, kind=TypeError
-        )
-    if not np.isfinite(value) or value <= 0:
-        raise parameter_error(name, owner, "be a real number > 0", value)
+        raise parameter_error(name, owner, expectation, value, kind=TypeError)
+    if not accept(value):
+        raise parameter_error(name, owner, expectation, value)
     return float(value)
+
+
+def check_positive_real(
+    value, name: str, owner: str, *, upper: float | None = None, inclusive=True
+) -> float:
+    """Return ``value`` as ``float`` if it is a finite real number > 0.
+
+    Parameters
+    ----------
+    value : object
+    name, owner : str
+        Parameter and owner names used in the error message.
+    upper : float, optional
+        Also require ``value <= upper`` (``< upper`` if not ``inclusive``);
+        a value above it is told "be a real number in (0, upper]".
+    inclusive : bool
+        Whether ``upper`` itself is allowed.
+
+    Returns
+    -------
+    float
+    """
+    value = check_real(
+        value, name, owner, "be a real number > 0", lambda v: np.isfinite(v) and v > 0
+    )
+    if upper is not None and not (value <= upper if inclusive else value < upper):
+        interval = f"(0, {upper:g}{']' if inclusive else ')'}"
+        raise parameter_error(name, owner, f"be a real number in {interval}", value)
+    return value
+
+
+def check_nonnegative_real(value, name: str, owner: str) -> float:
+    """Return ``value`` as ``float`` if it is a finite real number >= 0.
+
+    Parameters
+    ----------
+    value : object
+    name, owner : str
+        Parameter and owner names used in the error message.
+
+    Returns
+    -------
+    float
+    """
+    return check_real(
+        value, name, owner, "be a real number >= 0", lambda v: np.isfinite(v) and v >= 0
+    )
+
+
+def check_unit_interval(value, name: str, owner: str) -> float:
+    """Return ``value`` as ``float`` if it is a real number in [0, 1).
+
+    Parameters
+    ----------
+    value : object
+    name, owner : str
+        Parameter and owner names used in the error message.
+
+    Returns
+    -------
+    float
+    """
+    return check_real(
+        value, name, owner, "be a real number in [0, 1)", lambda v: 0.0 <= v < 1.0
+    )
 
 
 def check_matrix(value, shape: tuple[int, ...], name: str, owner: str) -> np.ndarray:

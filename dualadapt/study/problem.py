@@ -9,13 +9,13 @@ worker processes), called with the problem's parameters.
 
 from __future__ import annotations
 
-import numbers
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from .._validation import (
+    check_nonnegative_real,
     check_positive_int,
     check_positive_real,
     dimension_error,
@@ -112,16 +112,7 @@ class Problem:
         check_positive_int(self.p, "p", owner, minimum=0)
         check_positive_int(self.n_steps, "n_steps", owner)
         check_positive_real(self.dt, "dt", owner)
-        if isinstance(self.noise_var, bool) or not isinstance(
-            self.noise_var, numbers.Real
-        ):
-            raise parameter_error(
-                "noise_var", owner, "be a real number >= 0", self.noise_var, TypeError
-            )
-        if not np.isfinite(self.noise_var) or self.noise_var < 0:
-            raise parameter_error(
-                "noise_var", owner, "be a real number >= 0", self.noise_var
-            )
+        check_nonnegative_real(self.noise_var, "noise_var", owner)
         if self.u_max is not None:
             check_positive_real(self.u_max, "u_max", owner)
         if len(self.hidden) != 2:

@@ -35,8 +35,10 @@ import numpy as np
 from ... import preset
 from ..._validation import (
     check_matrix,
+    check_nonnegative_real,
     check_positive_int,
     check_positive_real,
+    check_real,
     parameter_error,
     short_form,
 )
@@ -370,32 +372,6 @@ class MFACPolicy:
         return u, new_state, Diagnostics(None, innovation)
 
 
-def _check_step(value, name: str, owner: str, upper: float) -> float:
-    """A real step size in (0, upper]."""
-    value = check_positive_real(value, name, owner)
-    if value > upper:
-        raise parameter_error(name, owner, f"be a real number in (0, {upper:g}]", value)
-    return value
-
-
-def _check_nonnegative(value, name: str, owner: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise parameter_error(name, owner, "be a real number >= 0", value, TypeError)
-    if not np.isfinite(value) or value < 0:
-        raise parameter_error(name, owner, "be a real number >= 0", value)
-    return float(value)
-
-
-def _check_alpha(value, owner: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise parameter_error(
-            "alpha", owner, "be a real number >= 1 (or inf)", value, TypeError
-        )
-    if np.isnan(value) or value < 1:
-        raise parameter_error("alpha", owner, "be a real number >= 1 (or inf)", value)
-    return float(value)
-
-
 class MFACController(PolicyIOSystem):
     """Compact-form dynamic-linearisation model-free adaptive control (MIMO).
 
@@ -564,13 +540,15 @@ class MFACController(PolicyIOSystem):
     ):
         owner = "MFACController"
         s = check_positive_int(s, "s", owner)
-        eta = _check_step(eta, "eta", owner, 2.0)
+        eta = check_positive_real(eta, "eta", owner, upper=2.0)
         mu = check_positive_real(mu, "mu", owner)
-        rho = _check_step(rho, "rho", owner, 1.0)
+        rho = check_positive_real(rho, "rho", owner, upper=1.0)
         lambda_ = check_positive_real(lambda_, "lambda_", owner)
-        b1 = _check_nonnegative(b1, "b1", owner)
+        b1 = check_nonnegative_real(b1, "b1", owner)
         b2 = check_positive_real(b2, "b2", owner)
-        alpha = _check_alpha(alpha, owner)
+        alpha = check_real(
+            alpha, "alpha", owner, "be a real number >= 1 (or inf)", lambda v: v >= 1
+        )
         if epsilon is not None:
             epsilon = check_positive_real(epsilon, "epsilon", owner)
         u_max = check_input_bound(u_max, owner)

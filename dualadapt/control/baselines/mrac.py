@@ -18,7 +18,6 @@ equations and their signs are in :class:`MRACController`.
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -29,6 +28,7 @@ from ..._validation import (
     check_matrix,
     check_positive_int,
     check_positive_real,
+    check_unit_interval,
     dimension_error,
     parameter_error,
     short_form,
@@ -48,7 +48,6 @@ __all__ = [
     "MRACController",
     "MRACPolicy",
     "MRACState",
-    "check_unit_interval",
     "mrac_adapt",
     "reference_model_pole",
 ]
@@ -113,27 +112,6 @@ def reference_model_pole(
     tau_m = MRAC_TAU_M if tau_m is None else tau_m
     tau_m = check_positive_real(tau_m, "tau_m", owner)
     return float(np.exp(-dt / tau_m))
-
-
-def check_unit_interval(value, name: str, owner: str) -> float:
-    """Return ``value`` as ``float`` if it is a real number in [0, 1).
-
-    Parameters
-    ----------
-    value : object
-    name, owner : str
-        Parameter and owner names used in the error message.
-
-    Returns
-    -------
-    float
-    """
-    expectation = "be a real number in [0, 1)"
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise parameter_error(name, owner, expectation, value, TypeError)
-    if not 0.0 <= value < 1.0:
-        raise parameter_error(name, owner, expectation, value)
-    return float(value)
 
 
 def mrac_adapt(theta, e, regressor, gamma: float, alpha: float, rule: str):

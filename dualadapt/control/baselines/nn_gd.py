@@ -19,7 +19,6 @@ import numpy as np
 from ... import preset
 from ..._validation import (
     check_positive_real,
-    parameter_error,
     short_form,
 )
 from ...model.networks import NetworkLayout
@@ -415,9 +414,7 @@ class NNGDCEController(PolicyIOSystem):
         owner = "NNGDCEController"
         self.layout = NetworkLayout(s, n, p, hidden_f, hidden_g)
         self.n_weights = self.layout.n_weights
-        eta = check_positive_real(eta, "eta", owner)
-        if eta >= 2:
-            raise parameter_error("eta", owner, "be a real number in (0, 2)", eta)
+        eta = check_positive_real(eta, "eta", owner, upper=2.0, inclusive=False)
         mu = check_positive_real(mu, "mu", owner)
         q1, q2 = ce_weighting(Q1, Q2, s, owner)
         z0_bound = check_positive_real(z0_bound, "z0_bound", owner)

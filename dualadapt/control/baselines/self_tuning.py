@@ -30,6 +30,8 @@ from ..._validation import (
     check_matrix,
     check_positive_int,
     check_positive_real,
+    check_real,
+    check_unit_interval,
     dimension_error,
     parameter_error,
     short_form,
@@ -43,7 +45,7 @@ from ..policy import (
     check_input_bound,
     with_input_bound,
 )
-from .mrac import MRAC_TAU_M, check_unit_interval, reference_model_pole
+from .mrac import MRAC_TAU_M, reference_model_pole
 
 __all__ = [
     "STR_PRESET",
@@ -625,12 +627,9 @@ class STRController(PolicyIOSystem):
             raise parameter_error(
                 "offset", owner, "be True or False", offset, TypeError
             )
-        if isinstance(lam, bool) or not isinstance(lam, numbers.Real):
-            raise parameter_error(
-                "lam", owner, "be a real number in (0, 1]", lam, TypeError
-            )
-        if not 0.0 < lam <= 1.0:
-            raise parameter_error("lam", owner, "be a real number in (0, 1]", lam)
+        lam = check_real(
+            lam, "lam", owner, "be a real number in (0, 1]", lambda v: 0.0 < v <= 1.0
+        )
         dt = check_positive_real(dt, "dt", owner)
         p_m = reference_model_pole(dt, tau_m, p_m, owner, name="p_m")
         p_o = check_unit_interval(p_o, "p_o", owner)
