@@ -12,13 +12,13 @@ A classic small test of dual control: regulation to zero of an integrator
 whose gain is learnt from the same data the controller generates, where
 certainty-equivalence, cautious and dual laws differ.
 
-In ``integrator-unknown-gain`` (:func:`integrator_problem`) the gain is
+In ``integrator-unknown-gain`` (``integrator_problem``) the gain is
 fixed: the true b is the prior mean b0, and b0, P0 are recorded in the
 problem's ``params`` as the prior of the Bayesian problem the source poses.
 The one-weight rows of :mod:`dualadapt.study.registry` (Gain-CE,
 Gain-Cautious, Gain-IDC-Dual) read them as their prior, b_hat = b0,
 P = P0; the neural rows ignore them and use their own prior on the network
-weights. ``integrator-random-gain`` (:func:`random_gain_problem`) draws
+weights. ``integrator-random-gain`` (``random_gain_problem``) draws
 b ~ N(b0, P0) per trial, the Bayesian problem itself.
 """
 
