@@ -296,3 +296,284 @@ def test_predictive_filters_state_how_they_differ_from_filterpy():
     np.testing.assert_array_equal(ukf.P, np.eye(2))
     ukf.update(np.array([1.0]))  # Q is added in the predictive update
     np.testing.assert_allclose(ukf.P, np.diag([0.5, 1.0]) + 0.5 * np.eye(2))
+
+
+# --- Every public callable inherited from filterpy keeps its promise --------
+
+
+def random_walk_posterior(x0, P0, Q, R, H, ys, given, target):
+    """E and Cov of z*_target given the y_k, k in ``given``, by conditioning
+    the joint Gaussian of z*_0 ~ N(x0, P0), z*_{k+1} = z*_k + rho_k
+    (rho ~ N(0, Q)), y_k = H z*_k + e_k (e ~ N(0, R)): no recursion."""
+
+    def cov_z(j, k):
+        return P0 + min(j, k) * Q
+
+    given = [k for k in given if ys[k] is not None]
+    C_zy = np.hstack([cov_z(target, k) @ H.T for k in given])
+    C_yy = np.block(
+        [
+            [H @ cov_z(j, k) @ H.T + (R if j == k else 0 * R) for k in given]
+            for j in given
+        ]
+    )
+    innovation = np.concatenate([ys[k] - H @ x0 for k in given])
+    gain = C_zy @ np.linalg.inv(C_yy)
+    return x0 + gain @ innovation, cov_z(target, target) - gain @ C_zy.T
+
+
+def linear_problem(rng, n_steps=6):
+    N, s = 3, 2
+    x0, P0 = rng.normal(size=N), random_spd(rng, N)
+    Q, R, H = (
+        0.05 * random_spd(rng, N),
+        random_spd(rng, s, 0.2),
+        rng.normal(size=(s, N)),
+    )
+    ys = [rng.normal(size=s) for _ in range(n_steps)]
+    ys[2] = None  # a lost sample
+    return x0, P0, Q, R, H, ys
+
+
+def linear_ukf(x0, P0, Q, R, H, **kwargs):
+    N, s = H.shape[1], H.shape[0]
+    return da.PredictiveUKF(N, s, hx=lambda Z: Z @ H.T, x=x0, P=P0, R=R, Q=Q, **kwargs)
+
+
+def test_ukf_batch_filter_gives_the_predictions(rng):
+    """Row k: z*_{k+1} given y_0..y_k, as the joint Gaussian gives it."""
+    x0, P0, Q, R, H, ys = linear_problem(rng)
+    means, covariances = linear_ukf(x0, P0, Q, R, H).batch_filter(ys)
+    for k in range(len(ys)):
+        mean, cov = random_walk_posterior(x0, P0, Q, R, H, ys, range(k + 1), k + 1)
+        np.testing.assert_allclose(means[k], mean, rtol=1e-7, atol=1e-9)
+        np.testing.assert_allclose(covariances[k], cov, rtol=1e-7, atol=1e-9)
+
+
+def test_ukf_rts_smoother_gives_the_smoothed_rows(rng):
+    """Row k: z*_{k+1} given every y; filterpy's own smoother does not."""
+    x0, P0, Q, R, H, ys = linear_problem(rng)
+    ukf = linear_ukf(x0, P0, Q, R, H)
+    Xs, Ps = ukf.batch_filter(ys)
+    xs, ps, Ks = ukf.rts_smoother(Xs, Ps)
+    everything = range(len(ys))
+    for k in everything:
+        mean, cov = random_walk_posterior(x0, P0, Q, R, H, ys, everything, k + 1)
+        np.testing.assert_allclose(xs[k], mean, rtol=1e-7, atol=1e-9)
+        np.testing.assert_allclose(ps[k], cov, rtol=1e-7, atol=1e-9)
+    assert not Ks[-1].any()
+    inherited, _, _ = UnscentedKalmanFilter.rts_smoother(ukf, Xs, Ps)
+    mean, _ = random_walk_posterior(x0, P0, Q, R, H, ys, everything, 1)
+    assert not np.allclose(inherited[0], mean, rtol=1e-3)  # why it is overridden
+
+
+def test_ukf_cross_variance_is_the_ut_cross_covariance(rng):
+    N, s = 4, 2
+    H = rng.normal(size=(s, N))
+    x, P = rng.normal(size=N), random_spd(rng, N)
+    for alpha in (1e-3, 0.5):
+        ukf = linear_ukf(x, P, np.eye(N), np.eye(s), H, alpha=alpha)
+        Y = ukf.hx(ukf.sigmas_f)
+        # h linear: the UT is exact, P_xy = P H' at the means (x, H x)
+        np.testing.assert_allclose(
+            ukf.cross_variance(x, H @ x, ukf.sigmas_f, Y), P @ H.T, rtol=1e-8
+        )
+    # any (x, z): filterpy's definition sum_i W_c(i) (X_i - x)(Y_i - z)'
+    a, b = rng.normal(size=N), rng.normal(size=s)
+    direct = sum(
+        wc * np.outer(Xi - a, Yi - b)
+        for wc, Xi, Yi in zip(ukf.Wc, ukf.sigmas_f, Y, strict=True)
+    )
+    np.testing.assert_allclose(
+        ukf.cross_variance(a, b, ukf.sigmas_f, Y), direct, rtol=1e-10
+    )
+
+
+def test_ukf_sigma_points_follow_x_and_p(rng):
+    """compute_process_sigmas after a hand-made change of x and P: the points
+    z, z +- gamma L[:, i] of numpy's Cholesky factor."""
+    N = 3
+    ukf = linear_ukf(np.zeros(N), np.eye(N), np.eye(N), np.eye(1), np.ones((1, N)))
+    x, P = rng.normal(size=N), random_spd(rng, N)
+    gamma = np.sqrt(1e-6 * (N + 3 - N))
+    L = np.linalg.cholesky(P)
+    expected = np.vstack([x, x + gamma * L.T, x - gamma * L.T])
+    for method in (ukf.compute_process_sigmas, ukf.compute_sigma_points):
+        ukf.x, ukf.P = x, P
+        method()
+        np.testing.assert_allclose(ukf.sigmas_f, expected, rtol=1e-12)
+        np.testing.assert_allclose(ukf.chol, L, rtol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["ukf", "ekf"])
+def test_predict_is_the_identity_of_4(rng, kind):
+    """x and P stay (Q is added in update); predict records the prior, as
+    filterpy's does, and predict_x (filterpy's mean-only step) does not."""
+    N = 3
+    x, P = rng.normal(size=N), random_spd(rng, N)
+    if kind == "ukf":
+        filt = linear_ukf(x, P, np.eye(N), np.eye(1), np.ones((1, N)))
+        calls = [(filt.predict, True), (lambda: filt.predict(dt=0.5), True)]
+    else:
+        filt = da.PredictiveEKF(N, 1, x=x, P=P, R=np.eye(1), Q=np.eye(N))
+        calls = [(filt.predict, True), (lambda: filt.predict(u=3.0), True)]
+        calls.append((filt.predict_x, False))
+    for call, records_prior in calls:
+        filt.x_prior = filt.P_prior = None
+        call()
+        np.testing.assert_array_equal(filt.x, x)
+        np.testing.assert_array_equal(filt.P, P)
+        if records_prior:
+            np.testing.assert_array_equal(filt.x_prior, x)
+            np.testing.assert_array_equal(filt.P_prior, P)
+        else:
+            assert filt.x_prior is None
+
+
+def test_scalar_measurements_and_noise_as_in_filterpy(rng):
+    """dim_z = 1 takes a scalar y and R (R I), as filterpy's filters do."""
+    N = 3
+    H = rng.normal(size=(1, N))
+    x, P, Q = rng.normal(size=N), random_spd(rng, N), 1e-2 * np.eye(N)
+    S = H @ P @ H.T + 0.3
+    K = P @ H.T / S
+    x1, P1 = x + K[:, 0] * (1.5 - H @ x), P - K @ S @ K.T + Q
+    ukf = linear_ukf(x, P, Q, np.eye(1), H)
+    ukf.update(1.5, R=0.3)
+    ekf = da.PredictiveEKF(N, 1, x=x, P=P, R=np.eye(1), Q=Q)
+    ekf.update(1.5, lambda z: H, lambda z: H @ z, R=0.3)
+    for filt in (ukf, ekf):
+        np.testing.assert_allclose(filt.x, x1, rtol=1e-8, atol=1e-10)
+        np.testing.assert_allclose(filt.P, P1, rtol=1e-8, atol=1e-10)
+
+
+def test_ekf_predict_update_is_one_predictive_step(rng):
+    """predict_update over the samples gives the joint Gaussian's predictions."""
+    x0, P0, Q, R, H, ys = linear_problem(rng)
+    ekf = da.PredictiveEKF(3, 2, x=x0, P=P0, R=R, Q=Q)
+    offset = 0.25  # passed as one object, not a tuple, as filterpy allows
+    for k, y in enumerate(ys):
+        ekf.predict_update(
+            y, lambda z, c: H, lambda z, c: H @ z + c - offset, offset, offset
+        )
+        mean, cov = random_walk_posterior(x0, P0, Q, R, H, ys, range(k + 1), k + 1)
+        np.testing.assert_allclose(ekf.x, mean, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(ekf.P, cov, rtol=1e-9, atol=1e-12)
+
+
+def test_what_the_predictive_form_cannot_do_raises(rng):
+    N = 3
+    x0, P0, Q, R, H, ys = linear_problem(rng)
+    ukf = linear_ukf(x0, P0, Q, R, H)
+    refusals = [
+        lambda: ukf.predict(fx=lambda z, dt: 2 * z),
+        lambda: ukf.predict(UT=object()),
+        lambda: ukf.compute_process_sigmas(1.0, fx=lambda z, dt: 2 * z),
+        lambda: ukf.batch_filter(ys, UT=object()),
+        lambda: ukf.rts_smoother(np.zeros((2, N)), np.zeros((2, N, N)), UT=object()),
+    ]
+    layout = da.NetworkLayout(2, 1, 0, 3, 2)
+    M = layout.n_weights
+    arrays = dict(x=np.zeros(M), P=np.eye(M), R=np.eye(2), Q=np.eye(M))
+    networked = da.PredictiveUKF(M, 2, layout=layout, **arrays)
+    refusals.append(lambda: networked.batch_filter([np.zeros(2)]))
+    ekf = da.PredictiveEKF(N, 2, x=x0, P=P0, R=R, Q=Q)
+    for attr, value in (("F", 2 * np.eye(N)), ("B", np.ones((N, 1)))):
+        changed = da.PredictiveEKF(N, 2, x=x0, P=P0, R=R, Q=Q)
+        setattr(changed, attr, value)
+        refusals += [
+            changed.predict,
+            changed.predict_x,
+            lambda c=changed: c.predict_update(ys[0], lambda z: H, lambda z: H @ z),
+        ]
+    for refuse in refusals:
+        with pytest.raises(NotImplementedError, match="identity|UT|propagate"):
+            refuse()
+    ekf.predict_update(ys[0], lambda z: H, lambda z: H @ z)  # the defaults work
+
+
+def test_replaced_filterpy_hooks_raise(rng):
+    """A hook the predictive form fixes is refused, never silently ignored."""
+    x0, P0, Q, R, H, ys = linear_problem(rng)
+    N = x0.size
+    uses = {
+        "fx": lambda f: [
+            f.predict,
+            lambda: f.compute_process_sigmas(1.0),
+            lambda: f.rts_smoother(np.zeros((2, N)), np.tile(np.eye(N), (2, 1, 1))),
+        ],
+        "residual_x": lambda f: [
+            lambda: f.cross_variance(x0, H @ x0, f.sigmas_f, f.hx(f.sigmas_f))
+        ],
+        "residual_z": lambda f: [lambda: f.update(ys[0])],
+    }
+    for name in UKF_HOOKS:
+        ukf = linear_ukf(x0, P0, Q, R, H)
+        setattr(ukf, name, lambda *args, **kwargs: None)
+        calls = uses.get(name, lambda f: [])(ukf)
+        if name != "fx":  # update does not use the transition
+            calls.append(lambda f=ukf: f.update(ys[0]))
+        for call in calls:
+            with pytest.raises(NotImplementedError, match=f"custom '{name}'"):
+                call()
+
+
+#: The public callables of the two filters that give the predictive form's
+#: answer, each with the test that checks it against an independent one.
+WORKS = {
+    "PredictiveUKF": {
+        "batch_filter": "test_ukf_batch_filter_gives_the_predictions",
+        "rts_smoother": "test_ukf_rts_smoother_gives_the_smoothed_rows",
+        "cross_variance": "test_ukf_cross_variance_is_the_ut_cross_covariance",
+        "compute_process_sigmas": "test_ukf_sigma_points_follow_x_and_p",
+        "compute_sigma_points": "test_ukf_sigma_points_follow_x_and_p",
+        "predict": "test_predict_is_the_identity_of_4",
+        "update": "test_exact_for_linear_measurement",
+        "hx": "test_exact_for_linear_measurement",
+        "propagate": "test_matches_filterpy_update_then_predict",
+    },
+    "PredictiveEKF": {
+        "predict": "test_predict_is_the_identity_of_4",
+        "predict_x": "test_predict_is_the_identity_of_4",
+        "predict_update": "test_ekf_predict_update_is_one_predictive_step",
+        "update": "test_ekf_exact_for_linear_measurement",
+        "propagate": "test_ekf_matches_filterpy_update_then_predict",
+    },
+}
+#: filterpy's hooks on a PredictiveUKF that must keep their defaults: a
+#: method that would use a replaced one raises NotImplementedError.
+UKF_HOOKS = (
+    "fx",
+    "residual_x",
+    "residual_z",
+    "state_add",
+    "x_mean",
+    "z_mean",
+    "msqrt",
+    "inv",
+)
+
+
+def _public_callables(obj):
+    return {
+        name
+        for name in dir(obj)
+        if not name.startswith("_") and callable(getattr(obj, name))
+    }
+
+
+def test_every_public_callable_works_or_refuses(rng):
+    """A method filterpy adds later fails this test until it is looked at."""
+    x0, P0, Q, R, H, ys = linear_problem(rng)
+    ukf = linear_ukf(x0, P0, Q, R, H)
+    ekf = da.PredictiveEKF(3, 2, x=x0, P=P0, R=R, Q=Q)
+    hooks = set(UKF_HOOKS) - {"x_mean", "z_mean"}  # None, so not callable
+    assert _public_callables(ukf) == set(WORKS["PredictiveUKF"]) | hooks
+    assert _public_callables(da.PredictiveUKF) == set(WORKS["PredictiveUKF"]) - {"hx"}
+    assert _public_callables(ekf) == set(WORKS["PredictiveEKF"])
+    assert _public_callables(da.PredictiveEKF) == set(WORKS["PredictiveEKF"])
+    for cls, methods in WORKS.items():
+        for method, test in methods.items():
+            assert callable(globals().get(test)), (cls, method, test)
+            if method != "hx":  # defined here, not inherited unchanged
+                assert method in vars(getattr(da, cls)), (cls, method)

@@ -77,7 +77,10 @@ class PredictiveEKF(ExtendedKalmanFilter):
     hold z_{k+1|k}, P_{k+1|k}. As in filterpy, every :meth:`update` sets
     ``y``, ``S``, ``SI``, ``K``, ``H``, ``z`` and the lazily computed
     ``log_likelihood``, ``likelihood`` and ``mahalanobis`` (NaN for a lost
-    sample).
+    sample). Every public method inherited from filterpy is overridden for
+    the predictive form (:meth:`predict_x`, :meth:`predict_update`); ``F``
+    and ``B`` must stay I and 0, or the methods that would use them raise
+    ``NotImplementedError``.
 
     Parameters
     ----------
@@ -110,16 +113,74 @@ class PredictiveEKF(ExtendedKalmanFilter):
         _set_filter_arrays(self, owner, dim_x, dim_z, layout, x, P, R, Q)
         self.f = self.G = self.A = self.C = None
 
+    def _check_transition(self, method: str) -> None:
+        """Raise NotImplementedError unless F = I and B = 0 (the transition of (4))."""
+        if not (np.array_equal(self.F, np.eye(self.dim_x)) and not np.any(self.B)):
+            raise NotImplementedError(
+                f"PredictiveEKF.{method} supports only F = I and B = 0: the "
+                "transition of (4) is the identity"
+            )
+
     def predict(self, u=0) -> None:
         """Identity transition of (4); Q_rho is added in :meth:`update`.
 
         Parameters
         ----------
         u : object, optional
-            Accepted for filterpy's signature; ignored (the transition of
-            (4) is the identity).
+            Accepted for filterpy's signature; with B = 0 it moves nothing,
+            as in filterpy.
+
+        Raises
+        ------
+        NotImplementedError
+            If ``F`` or ``B`` was changed from I, 0: the transition of (4)
+            is the identity, and no other is supported.
         """
+        self._check_transition("predict")
         self.x_prior, self.P_prior = self.x.copy(), self.P.copy()
+
+    def predict_x(self, u=0) -> None:
+        """The mean's transition of (4), the identity: x stays as it is.
+
+        Parameters
+        ----------
+        u : object, optional
+            Accepted for filterpy's signature; with B = 0 it moves nothing,
+            as in filterpy.
+
+        Raises
+        ------
+        NotImplementedError
+            If ``F`` or ``B`` was changed from I, 0.
+        """
+        self._check_transition("predict_x")
+
+    def predict_update(self, z, HJacobian, Hx, args=(), hx_args=(), u=0) -> None:
+        """:meth:`predict` then :meth:`update`: one step of the predictive form.
+
+        filterpy's version adds Q before the correction, as a posterior
+        filter does; here Q_rho is added after it, so ``x``, ``P`` hold
+        z_{k+1|k}, P_{k+1|k} as after :meth:`update`.
+
+        Parameters
+        ----------
+        z : ndarray, shape (dim_z,), float or None
+            The measurement y_k.
+        HJacobian, Hx : callable
+            As in :meth:`update`.
+        args, hx_args : tuple or object
+            Extra arguments of ``HJacobian`` and ``Hx`` (one object means a
+            one-element tuple, as in filterpy).
+        u : object, optional
+            Passed to :meth:`predict`.
+
+        Raises
+        ------
+        NotImplementedError
+            If ``F`` or ``B`` was changed from I, 0.
+        """
+        self.predict(u)
+        self.update(z, HJacobian, Hx, args=args, hx_args=hx_args)
 
     def propagate(self, regressor: np.ndarray):
         """f~, G~ and their Jacobians A, C at the current estimate.
@@ -149,19 +210,20 @@ class PredictiveEKF(ExtendedKalmanFilter):
 
         Parameters
         ----------
-        z : ndarray, shape (dim_z,) or None
-            The measurement y_k; None, NaN or inf mark a lost sample (the
-            correction is skipped: x kept, P + Q).
+        z : ndarray, shape (dim_z,), float or None
+            The measurement y_k (a scalar for dim_z = 1); None, NaN or inf
+            mark a lost sample (the correction is skipped: x kept, P + Q).
         HJacobian, Hx : callable, optional
             ``HJacobian(x, *args) -> (dim_z, dim_x)`` and
             ``Hx(x, *hx_args) -> (dim_z,)``, as in filterpy. Not needed
             with ``layout``: then h and H come from :meth:`propagate` and
             ``u`` (= u_{k-1}).
-        R : ndarray, optional
-            Overrides ``self.R`` for this call.
-        args : tuple
-            Extra positional arguments of ``HJacobian``.
-        hx_args : tuple
+        R : ndarray or float, optional
+            Overrides ``self.R`` for this call; a scalar means R I.
+        args : tuple or object
+            Extra positional arguments of ``HJacobian`` (one object: a
+            one-element tuple, as in filterpy).
+        hx_args : tuple or object
             Extra positional arguments of ``Hx``.
         u : ndarray, shape (dim_z,), optional
             u_{k-1}; with ``layout`` (no ``HJacobian``), h of (5) is
@@ -169,8 +231,13 @@ class PredictiveEKF(ExtendedKalmanFilter):
             :meth:`propagate`.
         """
         R = self.R if R is None else R
+        if np.isscalar(R):  # filterpy's convention: R I
+            R = R * np.eye(self.dim_z)
         if z is None:  # filterpy's convention for a missing measurement
             z = np.full(self.dim_z, np.nan)
+        z = np.atleast_1d(np.asarray(z, float))  # a scalar for dim_z = 1
+        args = args if isinstance(args, tuple) else (args,)
+        hx_args = hx_args if isinstance(hx_args, tuple) else (hx_args,)
         if HJacobian is None:
             if self.f is None or u is None:
                 raise parameter_error(

@@ -287,6 +287,21 @@ def ut_correct(z, P, L, Y, y, R, Q_rho, weights: UTWeights):
     return predictive_update(z, P, Pzy, Pyy, y, y_hat, Q_rho)
 
 
+#: filterpy's hooks that the predictive form fixes, and why (the one value
+#: each may hold is the one filterpy's constructor sets).
+_FIXED_HOOKS = {
+    "fx": "the transition of (4) is the identity",
+    "residual_x": "the central-form UT sums take plain differences of weights",
+    "residual_z": "the innovation i_k = y_k - y_{k|k-1} is a plain difference",
+    "state_add": "z_{k+1|k} = z_{k|k-1} + K i_k is a plain sum",
+    "x_mean": "the UT mean is the central-form sum of ut_mean",
+    "z_mean": "the UT mean is the central-form sum of ut_mean",
+    "msqrt": "the sigma points use the lower Cholesky factor of P (Sec. III-A)",
+    "inv": "the gain uses the Cholesky factor of P_yy (predictive.kalman_gain)",
+}
+_UPDATE_HOOKS = tuple(name for name in _FIXED_HOOKS if name != "fx")
+
+
 class PredictiveUKF(UnscentedKalmanFilter):
     """filterpy's UKF in the predictive form of Section III-A.
 
@@ -311,6 +326,17 @@ class PredictiveUKF(UnscentedKalmanFilter):
     ``S`` (P_yy), ``SI``, ``K``, ``z`` and the lazily computed
     ``log_likelihood``, ``likelihood`` and ``mahalanobis`` (NaN for a lost
     sample).
+
+    Every public method inherited from filterpy is overridden for the
+    predictive form: :meth:`batch_filter` returns the predictions
+    z_{k+1|k}, :meth:`rts_smoother` smooths them with the identity
+    transition, :meth:`cross_variance` is the central-form sum and
+    :meth:`compute_process_sigmas` the sigma points of (x, P). filterpy's
+    hooks ``fx``, ``residual_x``, ``residual_z``, ``state_add``,
+    ``x_mean``, ``z_mean``, ``msqrt`` and ``inv`` must keep their defaults
+    (the identity transition, plain differences and sums, the lower
+    Cholesky factor of Section III-A): a method that would need a changed
+    one raises ``NotImplementedError`` rather than ignore it.
 
     Parameters
     ----------
@@ -381,7 +407,17 @@ class PredictiveUKF(UnscentedKalmanFilter):
             )
         _set_filter_arrays(self, owner, dim_x, dim_z, layout, x, P, R, Q)
         self.sigma_F = self.sigma_G = None
+        self._hook_defaults = {name: getattr(self, name) for name in _FIXED_HOOKS}
         self.compute_sigma_points()
+
+    def _check_hooks(self, method: str, names=tuple(_FIXED_HOOKS)) -> None:
+        """Raise NotImplementedError if one of filterpy's hooks was replaced."""
+        for name in names:
+            if getattr(self, name) is not self._hook_defaults[name]:
+                raise NotImplementedError(
+                    f"PredictiveUKF.{method} does not support a custom '{name}': "
+                    f"{_FIXED_HOOKS[name]}"
+                )
 
     def compute_sigma_points(self) -> None:
         """Form the 2N + 1 sigma points of (x, P): the step's one Cholesky."""
@@ -398,14 +434,229 @@ class PredictiveUKF(UnscentedKalmanFilter):
         dt : float, optional
             Accepted for filterpy's signature; ignored (the transition of
             (4) is the identity).
-        UT : callable, optional
-            Accepted for filterpy's signature; ignored.
-        fx : callable, optional
-            Accepted for filterpy's signature; ignored.
+        UT : None
+            Must be None: there is no transition to take through a UT.
+        fx : None
+            Must be None: the transition is the identity.
         **fx_args
             Accepted for filterpy's signature; ignored.
+
+        Raises
+        ------
+        NotImplementedError
+            If ``fx`` or ``UT`` is given, or ``self.fx`` was replaced: the
+            transition of (4) is the identity, and no other is supported.
         """
+        if fx is not None or UT is not None:
+            raise NotImplementedError(
+                "PredictiveUKF.predict takes no 'fx' or 'UT': the transition of "
+                "(4) is the identity, so the prediction keeps x and P"
+            )
+        self._check_hooks("predict", ("fx",))
         self.x_prior, self.P_prior = self.x.copy(), self.P.copy()
+
+    def compute_process_sigmas(self, dt=None, fx=None, **fx_args) -> None:
+        """The sigma points of the current (x, P), as filterpy's are of the prior.
+
+        With the identity transition of (4) the process sigma points are the
+        sigma points of (x, P) (:meth:`compute_sigma_points`); call it after
+        changing x or P by hand, as filterpy's documentation advises.
+
+        Parameters
+        ----------
+        dt : float, optional
+            Accepted for filterpy's signature; ignored.
+        fx : None
+            Must be None (the transition is the identity).
+        **fx_args
+            Accepted for filterpy's signature; ignored.
+
+        Raises
+        ------
+        NotImplementedError
+            If ``fx`` is given or ``self.fx`` was replaced.
+        """
+        if fx is not None:
+            raise NotImplementedError(
+                "PredictiveUKF.compute_process_sigmas takes no 'fx': the "
+                "transition of (4) is the identity"
+            )
+        self._check_hooks("compute_process_sigmas", ("fx",))
+        self.compute_sigma_points()
+
+    def cross_variance(self, x, z, sigmas_f, sigmas_h) -> np.ndarray:
+        r"""sum_i W_c(i) (X_i - x)(Y_i - z)', taken about the central point.
+
+        filterpy's weighted sum loses digits to the central weight (about
+        -2.2e7 at alpha = 1e-3). With d_i = X_i - X_0, e_i = Y_i - Y_0,
+        m_X = w sum_i d_i, m_Y = w sum_i e_i, a = X_0 - x and b = Y_0 - z,
+        the same sum is
+
+        .. math::
+
+            w \sum_{i \ge 1} d_i e_i' + m_X b' + a m_Y'
+            + (2 - \alpha^2 + \beta) a b',
+
+        which reduces to :func:`ut_cross` when x and z are the UT means.
+
+        Parameters
+        ----------
+        x : ndarray, shape (dim_x,)
+        z : ndarray, shape (dim_z,)
+        sigmas_f : ndarray, shape (2 dim_x + 1, dim_x)
+            Sigma points, the central one first (as :attr:`sigmas_f`).
+        sigmas_h : ndarray, shape (2 dim_x + 1, dim_z)
+            Their images (as :attr:`sigmas_h`).
+
+        Returns
+        -------
+        ndarray, shape (dim_x, dim_z)
+
+        Raises
+        ------
+        NotImplementedError
+            If ``residual_x`` or ``residual_z`` was replaced.
+        """
+        self._check_hooks("cross_variance", ("residual_x", "residual_z"))
+        X, Y = np.asarray(sigmas_f, float), np.atleast_2d(sigmas_h).astype(float)
+        _, d, m_x = ut_mean(X, self.weights)
+        _, e, m_y = ut_mean(Y, self.weights)
+        a, b = X[0] - np.asarray(x, float), Y[0] - np.asarray(z, float)
+        total = 2.0 - self.weights.alpha**2 + self.weights.beta  # sum_i W_c(i)
+        return (
+            self.weights.w * (d.T @ e)
+            + np.outer(m_x, b)
+            + np.outer(a, m_y)
+            + total * np.outer(a, b)
+        )
+
+    def batch_filter(self, zs, Rs=None, dts=None, UT=None, saver=None):
+        """Run :meth:`update` over a sequence of measurements.
+
+        Row k is what the filter holds after y_k: the prediction z_{k+1|k},
+        P_{k+1|k} of the predictive form (filterpy's rows are the posterior
+        x_{k|k}; with the identity transition the means agree, and
+        P_{k+1|k} = P_{k|k} + Q_rho).
+
+        Parameters
+        ----------
+        zs : sequence of ndarray, each shape (dim_z,) (or scalars for dim_z = 1)
+            y_0, y_1, ...; None, NaN or inf mark a lost sample.
+        Rs : sequence of ndarray, optional
+            R for each step; ``self.R`` by default.
+        dts : sequence of float, optional
+            Accepted for filterpy's signature; ignored (identity transition).
+        UT : None
+            Not supported (the central-form UT of this module is used).
+        saver : filterpy.common.Saver, optional
+            Its ``save()`` is called after each step.
+
+        Returns
+        -------
+        means : ndarray, shape (len(zs), dim_x)
+            z_{k+1|k} for k = 0, 1, ...
+        covariances : ndarray, shape (len(zs), dim_x, dim_x)
+            P_{k+1|k}.
+
+        Raises
+        ------
+        NotImplementedError
+            If ``UT`` is given, or the filter has a ``layout`` and no ``hx``:
+            each step then needs :meth:`propagate` with its regressor and
+            ``update(y, u=u)``, which a sequence of measurements cannot give.
+        """
+        if UT is not None:
+            raise NotImplementedError(
+                "PredictiveUKF.batch_filter takes no 'UT': the central-form UT "
+                "of dualadapt.estimation.unscented is used"
+            )
+        if self.hx is None:
+            raise NotImplementedError(
+                "PredictiveUKF.batch_filter needs hx: with a layout, each step "
+                "needs propagate(regressor) and update(y, u=u_prev)"
+            )
+        zs = list(zs)
+        Rs = [None] * len(zs) if Rs is None else list(Rs)
+        means = np.empty((len(zs), self._dim_x))
+        covariances = np.empty((len(zs), self._dim_x, self._dim_x))
+        for k, (z, R) in enumerate(zip(zs, Rs, strict=True)):
+            self.predict()
+            self.update(z, R)
+            means[k], covariances[k] = self.x, self.P
+            if saver is not None:
+                saver.save()
+        return means, covariances
+
+    def rts_smoother(self, Xs, Ps, Qs=None, dts=None, UT=None):
+        r"""Rauch-Tung-Striebel smoothing of :meth:`batch_filter`'s rows.
+
+        Row k of ``Xs``, ``Ps`` is z_{k+1|k}, P_{k+1|k}: the weights
+        z*_{k+1} given y_0..y_k. Row k of the result is z*_{k+1} given every
+        y. With the identity transition of (4), the posterior of z*_{k+1}
+        given y_0..y_{k+1} is (Xs[k + 1], Ps[k + 1] - Q_{k+1}), so, for
+        k = n - 2, ..., 0,
+
+        .. math::
+
+            C_k = (P_{k+1} - Q_{k+1}) P_{k+1}^{-1}, \quad
+            x^s_k = X_{k+1} + C_k (x^s_{k+1} - X_{k+1}), \quad
+            P^s_k = P_{k+1} - Q_{k+1} + C_k (P^s_{k+1} - P_{k+1}) C_k',
+
+        with the last row as it is (filterpy's rule for its last row).
+        filterpy's own smoother would read the rows as posteriors and add Q
+        twice.
+
+        Parameters
+        ----------
+        Xs : ndarray, shape (n, dim_x)
+            Means from :meth:`batch_filter`.
+        Ps : ndarray, shape (n, dim_x, dim_x)
+            Covariances from :meth:`batch_filter`.
+        Qs : sequence of ndarray, shape (dim_x, dim_x), optional
+            Q_rho of each step's update; ``self.Q`` by default.
+        dts : sequence of float, optional
+            Accepted for filterpy's signature; ignored (identity transition).
+        UT : None
+            Not supported; the smoother needs no unscented transform.
+
+        Returns
+        -------
+        xs : ndarray, shape (n, dim_x)
+            Smoothed means.
+        ps : ndarray, shape (n, dim_x, dim_x)
+            Smoothed covariances.
+        Ks : ndarray, shape (n, dim_x, dim_x)
+            Smoother gains C_k (zero in the last row).
+
+        Raises
+        ------
+        NotImplementedError
+            If ``UT`` is given, or ``self.fx`` was replaced.
+        """
+        if UT is not None:
+            raise NotImplementedError(
+                "PredictiveUKF.rts_smoother takes no 'UT': with the identity "
+                "transition of (4) the smoother needs no unscented transform"
+            )
+        self._check_hooks("rts_smoother", ("fx",))
+        Xs, Ps = np.asarray(Xs, float), np.asarray(Ps, float)
+        if len(Xs) != len(Ps):
+            raise parameter_error(
+                "Ps", "PredictiveUKF.rts_smoother", f"have {len(Xs)} rows", Ps
+            )
+        n = len(Xs)
+        Qs = [self.Q] * n if Qs is None else [np.asarray(Q, float) for Q in Qs]
+        xs, ps = Xs.copy(), Ps.copy()
+        Ks = np.zeros((n, self._dim_x, self._dim_x))
+        for k in reversed(range(n - 1)):
+            P_post = Ps[k + 1] - Qs[k + 1]  # P_{k+1|k+1} of z*_{k+1}
+            # C_k = P_post P_{k+2|k+1}^{-1} (P symmetric: solve, then transpose)
+            C = np.linalg.solve(Ps[k + 1], P_post).T
+            xs[k] = Xs[k + 1] + C @ (xs[k + 1] - Xs[k + 1])
+            ps[k] = P_post + C @ (ps[k + 1] - Ps[k + 1]) @ C.T
+            ps[k] = 0.5 * (ps[k] + ps[k].T)
+            Ks[k] = C
+        return xs, ps, Ks
 
     def propagate(self, regressor: np.ndarray):
         """Evaluate f~ (2) and G~ (3) at every sigma point.
@@ -439,11 +690,11 @@ class PredictiveUKF(UnscentedKalmanFilter):
 
         Parameters
         ----------
-        z : ndarray, shape (dim_z,) or None
-            The measurement y_k. None, NaN or inf: the sample was lost, so
-            the correction is skipped (x kept, P + Q).
-        R : ndarray, optional
-            Overrides ``self.R`` for this call.
+        z : ndarray, shape (dim_z,), float or None
+            The measurement y_k (a scalar for dim_z = 1). None, NaN or inf:
+            the sample was lost, so the correction is skipped (x kept, P + Q).
+        R : ndarray or float, optional
+            Overrides ``self.R`` for this call; a scalar means R I.
         UT : None
             Not supported (the central-form UT of this module is used).
         hx : callable, optional
@@ -453,12 +704,24 @@ class PredictiveUKF(UnscentedKalmanFilter):
             from the values kept by :meth:`propagate`.
         **hx_args
             Passed to ``hx``.
+
+        Raises
+        ------
+        NotImplementedError
+            If ``residual_x``, ``residual_z``, ``state_add``, ``x_mean``,
+            ``z_mean``, ``msqrt`` or ``inv`` was replaced: the correction of
+            Section III-A uses plain differences and sums, the lower Cholesky
+            factor of P and the Cholesky factor of P_yy.
         """
         if UT is not None:
             raise parameter_error("UT", "PredictiveUKF.update", "be None", UT)
+        self._check_hooks("update", _UPDATE_HOOKS)
         if z is None:  # filterpy's convention for a missing measurement
             z = np.full(self._dim_z, np.nan)
+        z = np.atleast_1d(np.asarray(z, float))  # a scalar for dim_z = 1
         R = self.R if R is None else R
+        if np.isscalar(R):  # filterpy's convention: R I
+            R = R * np.eye(self._dim_z)
         if hx is None and self.layout is not None and self.hx is None:
             if self.sigma_F is None or u is None:
                 raise parameter_error(
