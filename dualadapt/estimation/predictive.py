@@ -19,7 +19,14 @@ from .._validation import check_matrix, parameter_error
 from .covariance import cholesky_flagged
 from .stacked import inverse
 
-__all__ = ["Correction", "Gain", "kalman_gain", "predictive_update", "record_update"]
+__all__ = [
+    "Correction",
+    "Gain",
+    "kalman_gain",
+    "predictive_update",
+    "record_update",
+    "skip_where",
+]
 
 
 @dataclass
@@ -111,7 +118,30 @@ def kalman_gain(Pzy, Pyy, y, y_hat) -> Gain:
         Pyy = np.where(singular[..., None, None], np.eye(Pyy.shape[-1]), Pyy)
     K = Pzy @ inverse(Pyy)  # K = P_zy P_yy^{-1} (P_yy is s x s)
     innovation = y - y_hat  # i_k = y_k - y_{k|k-1}
-    skipped = lost | singular | ~np.isfinite(K).all(axis=(-2, -1))
+    return skip_where(K, innovation, C, lost, lost | singular)
+
+
+def skip_where(K, innovation, C, lost, skipped) -> Gain:
+    """The :class:`Gain`, with no correction where ``skipped`` or K is not finite.
+
+    Parameters
+    ----------
+    K : ndarray, shape (..., N, s)
+        The gain as computed.
+    innovation : ndarray, shape (..., s)
+    C : ndarray, shape (..., s, s)
+        Lower Cholesky factor of P_yy.
+    lost : ndarray of bool, shape (...)
+        y_k was lost.
+    skipped : ndarray of bool, shape (...)
+        Corrections already ruled out (lost samples included).
+
+    Returns
+    -------
+    Gain
+        K, i and C zero where skipped, the skips of a non-finite K added.
+    """
+    skipped = skipped | ~np.isfinite(K).all(axis=(-2, -1))
     if skipped.any():
         # K = 0, i = 0 gives z_{k+1|k} = z and P_{k+1|k} = P + Q_rho
         K = np.where(skipped[..., None, None], 0.0, K)

@@ -21,7 +21,7 @@ try:  # numpy's own gufuncs, the ones np.linalg calls
 except ImportError:  # pragma: no cover - depends on the numpy build
     _gufuncs = None
 
-__all__ = ["cholesky_lower", "inverse", "solve"]
+__all__ = ["cholesky_lower", "inverse", "solve", "solve_triangular"]
 
 
 def _raise_singular(err, flag):
@@ -78,6 +78,46 @@ def inverse(a: np.ndarray) -> np.ndarray:
         return np.linalg.inv(a)
     with np.errstate(**_SINGULAR_RAISES):
         return _gufuncs.inv(a, signature="d->d")
+
+
+def solve_triangular(c: np.ndarray, b: np.ndarray, *, transpose: bool = False):
+    """X with c X = b (or c' X = b) for lower triangular c, by substitution.
+
+    One pass over the n rows, each vectorised over the batch and the k
+    columns of b: ``scipy.linalg.solve_triangular`` takes one matrix per
+    call, and numpy has no triangular solve. Only the lower triangle of c
+    is read.
+
+    Parameters
+    ----------
+    c : ndarray of float64, shape (..., n, n)
+        Lower triangular, with a non-zero diagonal.
+    b : ndarray of float64, shape (..., n, k)
+    transpose : bool
+        Solve c' X = b (back substitution) instead of c X = b.
+
+    Returns
+    -------
+    ndarray, shape (..., n, k)
+        Batch axes broadcast. A zero on the diagonal gives inf or NaN,
+        with no warning (the callers test the result for finiteness).
+    """
+    n = c.shape[-1]
+    x = np.empty(np.broadcast_shapes(c.shape[:-2], b.shape[:-2]) + b.shape[-2:])
+    diag = np.diagonal(c, axis1=-2, axis2=-1)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        for i in reversed(range(n)) if transpose else range(n):
+            if transpose:  # row i of c' is column i of c; x_j known for j > i
+                done = slice(i + 1, n)
+                coef = c[..., done, i][..., None, :]
+            else:  # x_j known for j < i
+                done = slice(0, i)
+                coef = c[..., i : i + 1, done]
+            r = b[..., i, :]
+            if i != (n - 1 if transpose else 0):
+                r = r - (coef @ x[..., done, :])[..., 0, :]
+            x[..., i, :] = r / diag[..., i, None]
+    return x
 
 
 def cholesky_lower(a: np.ndarray):
