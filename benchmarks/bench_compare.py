@@ -10,7 +10,13 @@ the median of the paired ratios new / old (a unit's time is the fastest of
 three runs in its process; a live step's the median of 1,300 calls).
 
     git worktree add /tmp/old <commit>
-    python benchmarks/bench_compare.py /tmp/old [--rounds 5]
+    python benchmarks/bench_compare.py /tmp/old [--rounds 5] [--bits]
+
+With ``--bits`` it first checks that both trees compute the same bits: the
+50-trial Table I rows' costs (seed 0), hashed in each tree on this machine.
+This is where bit-exact comparison belongs (speed work that must not change
+a result); the test suite compares numbers with tolerances instead, since
+OpenBLAS picks other kernels, and so other last bits, on another CPU.
 
 The other tree is imported in place of the installed package (an editable
 install's import hook is set aside in that process).
@@ -65,6 +71,38 @@ print(json.dumps(out))
 """
 
 
+# The 50-trial Table I rows' costs as a digest, in the same guarded import.
+BITS_CHILD = r"""
+import hashlib, sys
+tree = sys.argv[1]
+sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in repr(f).lower()]
+sys.path.insert(0, tree)
+import numpy as np
+import dualadapt as da
+assert da.__file__.startswith(tree), da.__file__
+from dualadapt import study
+from dualadapt.study.scenario import PAPER_TABLE1
+from threadpoolctl import threadpool_limits
+digest = hashlib.sha256()
+with threadpool_limits(1):
+    for name in (*PAPER_TABLE1, "Known-model"):
+        costs = np.asarray(study.run_unit(name, da.PAPER, 0, range(50))[0], float)
+        digest.update(name.encode() + costs.tobytes())
+print(digest.hexdigest())
+"""
+
+
+def bits(tree: Path) -> str:
+    """Digest of the 50-trial Table I costs computed by ``tree``."""
+    res = subprocess.run(
+        [sys.executable, "-c", BITS_CHILD, str(tree)],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return res.stdout.strip()
+
+
 def measure(tree: Path) -> dict:
     """One fresh process timing the hot paths of ``tree``."""
     res = subprocess.run(
@@ -80,8 +118,17 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("other", type=Path, help="the other checkout (a worktree)")
     parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument(
+        "--bits", action="store_true", help="first check that both give the same bits"
+    )
     args = parser.parse_args(argv)
     other = args.other.resolve()
+    if args.bits:
+        old_bits, new_bits = bits(other), bits(HERE)
+        same = "the same bits" if old_bits == new_bits else "DIFFERENT bits"
+        print(
+            f"50-trial Table I costs: {same} (old {old_bits[:12]}, new {new_bits[:12]})"
+        )
     runs = {"old": [], "new": []}
     trees = [("old", other), ("new", HERE)]
     for i in range(args.rounds):

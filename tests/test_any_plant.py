@@ -203,10 +203,16 @@ def test_a_plant_function_that_does_not_broadcast_runs_trial_by_trial():
     z0 = np.stack([ctrl.initial_weights(rng=i) for i in range(3)])
     ref = da.run_closed_loop(good, ctrl, y_d, noise, z0)
     out = da.run_closed_loop(bad, ctrl, y_d, noise, z0)
-    np.testing.assert_allclose(out.y, ref.y, rtol=0, atol=1e-12)
+    # atol: the controller's batched products may round differently from
+    # one trial's, by BLAS kernel (1.2e-9 under Sandybridge's, 0 under
+    # Haswell's); a plant that handed every trial trial 0's state would be
+    # off by 0.1 and more
+    atol = 1e-6
+    assert np.abs(out.y[1:] - out.y[0]).max() > 0.1
+    np.testing.assert_allclose(out.y, ref.y, rtol=0, atol=atol)
     for i in range(3):  # and each equals its own single-trial run
         alone = da.run_closed_loop(bad, ctrl, y_d, noise[i], z0[i])
-        np.testing.assert_allclose(out.y[i], alone.y, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(out.y[i], alone.y, rtol=0, atol=atol)
 
 
 def test_batched_and_per_trial_sampled_plants_give_the_same_trials():

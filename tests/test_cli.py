@@ -1,10 +1,10 @@
 """The dualadapt command: version, usage, one-line errors before any work, files."""
 
-import hashlib
 import os
 import stat
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -15,7 +15,8 @@ ENV = {**os.environ, "MPLBACKEND": "Agg"}
 #: Table I, 50 trials, seed 0, --jobs 2 (paper preset), as computed before
 #: the package was split into layers (commit d5cd365): the sha256 of
 #: costs.csv and the medians of C.
-PINNED_COSTS_SHA256 = "ad870e2273f3d3649e6b92f98c72a4ba74a5f5a70996e0a9566ff9e3262bd1a8"
+#: Medians of the 50-trial Table I (``dualadapt table1 --trials 50``), made
+#: on the AVX-512 development machine (OpenBLAS SkylakeX kernels).
 PINNED_MEDIANS = {
     "EKF-HCE": 82.68151462023846,
     "EKF-Cautious": 11.107799478062773,
@@ -25,6 +26,19 @@ PINNED_MEDIANS = {
     "UKF-Dual": 12.253302744365804,
     "Known-model": 0.3819582093537112,
 }
+#: Relative tolerance of each pinned median: ten times (or more) the spread
+#: that rounding alone causes, measured by docs/experiments/blas_kernel_spread.py
+#: across OpenBLAS's Haswell, Sandybridge and Nehalem kernels (and SkylakeX
+#: against Haswell, issue 20): EKF and Known-model medians moved by at most
+#: 4e-13, the UKF medians by up to 2.2e-4 (UKF-Cautious). The Monte Carlo
+#: error of a 50-trial median is about 10%, far above either.
+MEDIAN_RTOL = {"EKF": 1e-9, "UKF": 2e-3, "Known-model": 1e-9}
+#: Per-trial costs of the rows that rounding barely moves, made on an AMD
+#: EPYC (OpenBLAS Haswell kernels): measured spread 5.8e-11 (EKF-Cautious)
+#: and 1.6e-15 (Known-model); the other rows' single trials move by up to
+#: 17% (one UKF-HCE trial), so they are checked by their medians only.
+PER_TRIAL = Path(__file__).parent / "data" / "table1_50_per_trial.csv"
+PER_TRIAL_RTOL = {"EKF-Cautious": 1e-8, "Known-model": 1e-12}
 
 
 def run(*args, umask=None):
@@ -122,16 +136,29 @@ def test_result_files_follow_the_umask(tmp_path):
 
 
 def test_table1_numbers_are_pinned(tmp_path):
-    """The 50-trial Table I is what it was before the redesign, bit for bit."""
+    """The 50-trial Table I is what it was before the redesign, to the
+    spread that other BLAS kernels cause (never its bits: they belong to
+    one machine; benchmarks/bench_compare.py --bits compares those)."""
     res = run(
         "table1", "--trials", "50", "--jobs", "2", "--out", str(tmp_path), "--quiet"
     )
     assert res.returncode == 0, res.stderr
-    data = (tmp_path / "costs.csv").read_bytes()
-    assert hashlib.sha256(data).hexdigest() == PINNED_COSTS_SHA256
-    rows = [line.split(",") for line in data.decode().splitlines()[1:]]
+    rows = [
+        line.split(",")
+        for line in (tmp_path / "costs.csv").read_text().splitlines()[1:]
+    ]
+    costs = {}
+    for name, trial, _, cost, _ in rows:
+        costs.setdefault(name, {})[int(trial)] = float(cost)
     for name, median in PINNED_MEDIANS.items():
-        costs = sorted(float(r[3]) for r in rows if r[0] == name)
-        assert len(costs) == 50
-        ours = 0.5 * (costs[24] + costs[25])  # the median of 50, by hand
-        assert ours == pytest.approx(median, rel=1e-9), name
+        ordered = sorted(costs[name].values())
+        assert len(ordered) == 50
+        ours = 0.5 * (ordered[24] + ordered[25])  # the median of 50, by hand
+        rtol = MEDIAN_RTOL[name] if name in MEDIAN_RTOL else MEDIAN_RTOL[name[:3]]
+        assert ours == pytest.approx(median, rel=rtol), name
+    reference = [line.split(",") for line in PER_TRIAL.read_text().splitlines()[1:]]
+    assert len(reference) == 100
+    for name, trial, cost in reference:
+        assert costs[name][int(trial)] == pytest.approx(
+            float(cost), rel=PER_TRIAL_RTOL[name]
+        ), (name, trial)

@@ -115,12 +115,17 @@ def test_covariance_update_is_exactly_symmetric_and_equals_syrk_form(rng):
 
 
 def test_sigma_factor_equals_lapack_with_its_own_clean_up(rng):
+    """The same potrf: equal bits under most kernels, but OpenBLAS's
+    Sandybridge kernels round by the data's alignment (1 ulp in about 800
+    elements of some matrices), so the factors agree to a few ulp."""
     P = _spd(rng, (5,), 65)
     L, U = sigma_factor(P)
     for i in range(5):
         ref, info = dpotrf(P[i], lower=1, clean=1)
         assert info == 0
-        assert np.array_equal(L[i], ref)
+        ulp = np.finfo(float).eps * np.abs(ref).max()
+        np.testing.assert_allclose(L[i], ref, rtol=0, atol=8 * ulp)
+        assert not np.any(np.triu(L[i], 1))  # exactly lower triangular
     assert np.array_equal(U, np.swapaxes(L, -1, -2))
     assert not np.any(np.tril(U, -1))  # the other triangle is zero
 

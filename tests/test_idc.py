@@ -50,7 +50,11 @@ def test_theorem1_is_the_minimiser_of_14(rng, N, s, alpha, spread):
             direct_cost, np.zeros(s), args=args, method="BFGS", options={"gtol": 1e-10}
         )
         np.testing.assert_allclose(u, res.x, rtol=1e-5, atol=1e-6)
-        assert direct_cost(u, *args) <= res.fun + 1e-9
+        # no worse than the optimiser's minimum, up to the rounding of the
+        # law's float64 UT sums: relative eps * sum |W| (about 1e-8 at
+        # alpha = 1e-3, where |W_0| = 2.2e7), whatever the BLAS kernels
+        rounding = 16 * np.finfo(float).eps * np.abs(w.Wc).sum() + 1e-12
+        assert direct_cost(u, *args) <= res.fun * (1 + rounding)
 
 
 def test_hce_reduces_to_certainty_equivalence(rng):
