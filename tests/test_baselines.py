@@ -193,7 +193,7 @@ def test_python_control_loop_equals_native():
     assert ctrl.n_updates == sc.n_steps
     # the final parameter state of the I/O system is the native estimate
     theta_end = ctrl.unpack(resp.states[2:, -1]).theta
-    assert np.all(np.isfinite(theta_end)) and ctrl.nstates == 115
+    assert np.all(np.isfinite(theta_end)) and ctrl.nstates == 116
 
 
 def test_batched_equals_single_trial():
@@ -345,3 +345,202 @@ def test_every_argument_is_documented(obj):
     for name in inspect.signature(obj.__init__).parameters:
         if name != "self":
             assert f"\n    {name}" in doc or f", {name}" in doc, name
+
+
+# -- a lost sample, every registered controller -----------------------------
+
+LOSS_HORIZON = 20
+
+
+def registered_row(name):
+    """Controller ``name`` on the paper scenario, or on the SISO integrator
+    for the rows that need s = n = 1 (the one-weight gain rows)."""
+    scenario = da.PAPER.with_(n_steps=LOSS_HORIZON)
+    try:
+        return da.build_controller(name, scenario), scenario
+    except da.study.registry.NotApplicable:
+        problem = da.problems.PROBLEMS["integrator-unknown-gain"]
+        scenario = da.Scenario.for_problem(problem, n_steps=LOSS_HORIZON)
+        return da.build_controller(name, scenario), scenario
+
+
+@pytest.mark.parametrize("name", da.controller_names())
+def test_every_controller_answers_a_lost_sample_with_a_finite_input(name):
+    """One lost y_k (natively NaN, live None): finite inputs and costs, in the
+    native loop (the true y stays finite too) and in the live loop."""
+    ctrl, sc = registered_row(name)
+    plant, y_d = sc.plant(), sc.reference()
+    noise_seq, draw_seq = da.trial_streams(7)
+    noise = da.trial_noise(noise_seq, sc.s, sc.n_steps, sc.noise_var)
+    x0 = sc.initial_plant_state()
+    lost = np.zeros(sc.n_steps, dtype=bool)
+    lost[4] = True
+    trial = da.run_closed_loop(plant, ctrl, y_d, noise, x0=x0, lost=lost, rng=draw_seq)
+    assert np.all(np.isfinite(trial.u)) and np.all(np.isfinite(trial.y))
+    assert np.isfinite(trial.cost)
+    oc = da.OnlineController(ctrl, rng=draw_seq)
+    for k in range(sc.n_steps):
+        y = None if lost[k] else trial.y[:, k]
+        u = oc.step(y, y_d[:, k + 1])
+        assert u.shape == (sc.s,) and np.all(np.isfinite(u)), k
+    # the live loop fed the native loop's measurements gives its inputs
+    np.testing.assert_array_equal(u, trial.u[:, -1])
+
+
+BASELINES = ["Known-model", "RLS-CE", "MRAC", "STR", "MFAC", "NN-GD-CE"]
+
+
+@pytest.mark.parametrize("name", BASELINES)
+def test_lost_samples_through_python_control_equal_the_native_loop(name):
+    """A baseline's policy in a PolicyIOSystem with the ``valid`` input, in
+    ct.interconnect: the same trial as run_closed_loop(lost=...)."""
+    sc = da.PAPER.with_(n_steps=LOSS_HORIZON)
+    ctrl = da.build_controller(name, sc)
+    flagged = da.PolicyIOSystem(ctrl.policy, dt=sc.dt, valid_input=True, name="c")
+    plant, y_d = sc.plant(), sc.reference()
+    noise_seq, draw_seq = da.trial_streams(4)
+    noise = da.trial_noise(noise_seq, sc.s, sc.n_steps, sc.noise_var)
+    lost = np.zeros(sc.n_steps, dtype=bool)
+    lost[[3, 9, 10]] = True
+    native = da.run_closed_loop(plant, ctrl, y_d, noise, lost=lost, rng=draw_seq)
+    T = sc.dt * np.arange(sc.n_steps)
+    U = np.vstack([y_d[:, 1:], noise, (~lost).astype(float)])
+    x0 = np.concatenate([np.zeros(2), flagged.initial_state(rng=draw_seq)])
+    resp = ct.input_output_response(da.closed_loop(plant, flagged), T, U, x0)
+    np.testing.assert_allclose(resp.outputs[:2], native.y, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(resp.outputs[2:], native.u, rtol=0, atol=1e-9)
+    assert np.all(np.isfinite(native.u))
+
+
+@pytest.mark.parametrize("name", BASELINES)
+def test_lost_samples_in_a_batch_equal_single_trials(name):
+    """Three trials at once, each losing other samples (one none): each is
+    the trial run alone."""
+    sc = da.PAPER.with_(n_steps=LOSS_HORIZON)
+    ctrl = da.build_controller(name, sc)
+    plant, y_d = sc.plant(), sc.reference()
+    streams = [da.trial_streams(t) for t in range(3)]
+    noise = np.stack(
+        [da.trial_noise(q, sc.s, sc.n_steps, sc.noise_var) for q, _ in streams]
+    )
+    draws = [d for _, d in streams]
+    lost = np.zeros((3, sc.n_steps), dtype=bool)
+    lost[0, [3, 9, 10]] = True
+    lost[2, [0, 5]] = True
+    batch = da.run_closed_loop(plant, ctrl, y_d, noise, lost=lost, rng=draws)
+    for b in range(3):
+        one = da.run_closed_loop(plant, ctrl, y_d, noise[b], lost=lost[b], rng=draws[b])
+        np.testing.assert_allclose(batch.u[b], one.u, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(batch.y[b], one.y, rtol=0, atol=1e-9)
+    assert np.all(np.isfinite(batch.u))
+
+
+# -- a lost sample teaches nothing false (lost_samples, rules 1 and 2) ------
+
+#: A coupled second-order ARX plant, y(k+1) = A1 y(k) + A2 y(k-1) + B u(k) + c.
+ARX_A1 = np.array([[0.5, 0.1], [-0.2, 0.4]])
+ARX_A2 = np.array([[0.1, 0.02], [0.05, -0.1]])
+ARX_B = np.array([[1.0, 0.3], [-0.2, 0.8]])
+ARX_C = np.array([0.1, -0.05])
+
+
+def arx_plant():
+    def f(x):  # x = [y(k-1), y(k)], oldest first
+        return x[..., :2] @ ARX_A2.T + x[..., 2:] @ ARX_A1.T + ARX_C
+
+    def G(x):
+        return np.broadcast_to(ARX_B, (*np.shape(x)[:-1], 2, 2))
+
+    return da.AffinePlant(f, G, 2, 2, 0)
+
+
+def arx_truth():
+    """theta of RLSCEController(2, 2): output i's [A_i over x, B_i, c_i]."""
+    return np.hstack([ARX_A2, ARX_A1, ARX_B, ARX_C[:, None]]).ravel()
+
+
+def lost_at(n_steps, *steps):
+    lost = np.zeros(n_steps, dtype=bool)
+    lost[list(steps)] = True
+    return lost
+
+
+def test_rls_ce_with_lost_samples_keeps_the_true_model():
+    """Noise-free ARX plant, theta_0 = the truth: lost samples (one, then two
+    in a row) leave theta exactly where the loss-free run has it, and the
+    inputs too (the ARX prediction that stands in is exact)."""
+    n_steps, plant = 40, arx_plant()
+    y_d = da.PAPER.with_(n_steps=n_steps).reference()
+    noise, truth = np.zeros((2, n_steps)), arx_truth()
+    ctrl = da.RLSCEController(2, 2, 0)
+    free = da.run_closed_loop(plant, ctrl, y_d, noise, z0=truth)
+    lost = lost_at(n_steps, 6, 15, 16)
+    run = da.run_closed_loop(plant, ctrl, y_d, noise, z0=truth, lost=lost)
+    np.testing.assert_allclose(free.final_state.theta, truth, rtol=1e-12)
+    np.testing.assert_allclose(run.final_state.theta, truth, rtol=1e-9)
+    np.testing.assert_allclose(run.u, free.u, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(run.y, free.y, rtol=1e-9, atol=1e-12)
+
+
+def test_rls_ce_learns_nothing_from_the_regressors_that_hold_a_prediction():
+    """The plant jumps by d where the sample is lost, which the prediction
+    that stands in cannot know: pairing y(k+1), y(k+2) with regressors that
+    hold it would move theta (by A1 d, A2 d); with the rule theta stays at
+    the truth, as every measured sample fits it exactly."""
+    n_steps, plant = 40, arx_plant()
+    y_d = da.PAPER.with_(n_steps=n_steps).reference()
+    noise, truth = np.zeros((2, n_steps)), arx_truth()
+    lost = lost_at(n_steps, 6, 15, 16)
+    for k in np.flatnonzero(lost):
+        noise[:, k - 1] = [0.3, -0.2]  # e_k: y_k jumps, unseen
+    ctrl = da.RLSCEController(2, 2, 0)
+    run = da.run_closed_loop(plant, ctrl, y_d, noise, z0=truth, lost=lost)
+    assert np.all(np.isfinite(run.u))
+    np.testing.assert_allclose(run.final_state.theta, truth, rtol=1e-9)
+    # the same jumps seen (no loss) are learnt from: the test can tell
+    seen = da.run_closed_loop(plant, ctrl, y_d, noise, z0=truth)
+    assert not np.allclose(seen.final_state.theta, truth, rtol=1e-3)
+
+
+def test_rls_ce_skips_n_plus_one_corrections_and_substitutes_the_prediction(rng):
+    """n = 2: a lost y_j gives y_hat_j = Theta' phi_{j-1} in x_j; the
+    corrections at j, j+1, j+2 are skipped (theta kept, P + Q_theta), the
+    one at j+3 is rls_correct with phi_{j+2}, which holds measured outputs."""
+    ctrl = da.RLSCEController(2, 2, 0)
+    pol, j = ctrl.policy, 4
+    state = pol.initial_state()
+    for k in range(j + 4):
+        y, r = rng.normal(size=2), rng.normal(size=2)
+        before = state
+        u, state, diag = pol.advance(state, np.full(2, np.nan) if k == j else y, r)
+        assert np.all(np.isfinite(u)), k
+        if k == j:
+            Theta = before.theta.reshape(2, -1).T  # (d, s)
+            y_hat = Theta.T @ np.concatenate([before.x_prev, before.u_prev, [1.0]])
+            np.testing.assert_allclose(state.x_prev[2:], y_hat, rtol=1e-13)
+            np.testing.assert_array_equal(state.x_prev[:2], before.x_prev[2:])
+        if j <= k <= j + 2:
+            np.testing.assert_array_equal(state.theta, before.theta)
+            np.testing.assert_allclose(
+                state.P, before.P + pol.Q_theta, rtol=1e-14, atol=1e-15
+            )
+        if k == j + 3:
+            phi = arx_regressor(before.x_prev, before.u_prev)
+            theta, P, _ = rls_correct(
+                before.theta, before.P, phi, y, pol.R, pol.Q_theta
+            )
+            np.testing.assert_allclose(state.theta, theta, rtol=1e-13)
+            assert not np.allclose(state.theta, before.theta)
+
+
+def test_known_model_answers_a_lost_sample_with_the_true_prediction():
+    """Noise-free, the true model's prediction is y_k itself: a run with lost
+    samples is the loss-free run."""
+    n_steps, plant = 40, da.paper_plant()
+    y_d = da.PAPER.with_(n_steps=n_steps).reference()
+    noise = np.zeros((2, n_steps))
+    ctrl = da.KnownModelController(plant, u_max=4.0)
+    free = da.run_closed_loop(plant, ctrl, y_d, noise)
+    run = da.run_closed_loop(plant, ctrl, y_d, noise, lost=lost_at(n_steps, 6, 15, 16))
+    np.testing.assert_allclose(run.u, free.u, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(run.y, free.y, rtol=1e-12, atol=1e-14)

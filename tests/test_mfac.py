@@ -150,7 +150,7 @@ def _targeted_state(pol, Phi_prev, target, du, rng):
     dy = g / c + Phi_prev @ du
     s = len(du)
     state = MFACState(
-        Phi_prev.copy(), y_prev, rng.normal(size=s), du.copy(), 5, np.zeros(2)
+        Phi_prev.copy(), y_prev, rng.normal(size=s), du.copy(), 5, np.zeros(2), 0.0
     )
     return state, y_prev + dy
 
@@ -201,7 +201,7 @@ def test_epsilon_resets_the_whole_matrix_when_the_input_stalls():
     Phi_prev = np.array([[1.3, 0.2], [0.15, 0.7]])
     for du, reset in (([4e-4, -5e-4], True), ([2e-3, 0.0], False)):
         du = np.array(du)
-        state = MFACState(Phi_prev, np.zeros(2), np.ones(2), du, 3, np.zeros(2))
+        state = MFACState(Phi_prev, np.zeros(2), np.ones(2), du, 3, np.zeros(2), 0.0)
         y = np.array([1e-4, -2e-4])
         _, new, _ = pol.advance(state, y, np.ones(2))
         pre = hand_pjm_update(as_lists(Phi_prev), as_lists(du), as_lists(y), 1.0, 1.0)
@@ -301,7 +301,7 @@ def test_python_control_loop_equals_native():
         "Phi_hat[1,0]",
         "Phi_hat[1,1]",
     ]
-    assert ctrl.state_labels[-2:] == ["n_lost", "n_reset"]
+    assert ctrl.state_labels[-3:] == ["n_lost", "n_reset", "substituted"]
 
 
 def test_u_max_as_a_simulation_parameter_equals_a_controller_built_so():
@@ -324,23 +324,70 @@ def test_u_max_as_a_simulation_parameter_equals_a_controller_built_so():
     assert MFACController(2, u_max=1.0).policy.with_params().u_max is None
 
 
-def test_a_lost_sample_holds_the_input_and_the_estimate():
+def test_a_lost_sample_takes_the_cfdl_prediction_and_skips_two_updates():
+    """A lost y(k): y(k-1) + Phi_hat(k-1) Delta u(k-1) stands in for it in
+    the law (u still moves) and as y(k-1) of step k + 1; the PJM is not
+    updated at k nor at k + 1 (Delta y(k+1) holds the stand-in), and is at
+    k + 2, by the projection step written out, from measured increments."""
     ctrl = MFACController(2, Phi1=coupled_phi1(), b1=1.0)
     pol = ctrl.policy
     state = pol.initial_state()
     for y in ([0.1, 0.2], [0.3, -0.1]):
         u, state, _ = pol.advance(state, np.array(y), np.ones(2))
     u_lost, lost, diag = pol.advance(state, np.full(2, np.nan), np.ones(2))
-    np.testing.assert_array_equal(u_lost, state.u_prev)
+    y_hat = as_lists(state.y_prev + state.Phi @ state.du_prev)
+    np.testing.assert_allclose(lost.y_prev, y_hat, rtol=1e-14)
+    expected = hand_law(
+        as_lists(state.Phi), as_lists(state.u_prev), y_hat, [1.0, 1.0], 1.0, 0.5
+    )
+    np.testing.assert_allclose(u_lost, expected, rtol=1e-13)
+    assert not np.allclose(u_lost, state.u_prev)  # the input is not held
     np.testing.assert_array_equal(lost.Phi, state.Phi)
-    np.testing.assert_array_equal(lost.y_prev, state.y_prev)
     assert np.isnan(diag.innovation).all() and lost.counts[0] == 1
-    # the loop goes on with finite values; the online loop counts the loss
+    # k + 1: Delta u(k) != 0, but Delta y(k+1) holds the stand-in
+    u1, after, diag = pol.advance(lost, np.array([0.2, 0.1]), np.ones(2))
+    np.testing.assert_array_equal(after.Phi, lost.Phi)
+    assert np.isnan(diag.innovation).all()
+    # k + 2: the projection step with Delta y(k+2), Delta u(k+1), both measured
+    y2 = [0.25, 0.05]
+    _, last, diag = pol.advance(after, np.array(y2), np.ones(2))
+    dy = [y2[i] - [0.2, 0.1][i] for i in range(2)]
+    Phi = hand_pjm_update(as_lists(after.Phi), as_lists(after.du_prev), dy, 1.0, 1.0)
+    np.testing.assert_allclose(last.Phi, Phi, rtol=1e-13)
+    assert np.all(np.isfinite(diag.innovation))
+    # the online loop counts the loss
     oc = da.OnlineController(ctrl)
     oc.step([0.1, 0.2], [1.0, 1.0])
-    oc.step(None, [1.0, 1.0])
+    assert np.all(np.isfinite(oc.step(None, [1.0, 1.0])))
     assert np.all(np.isfinite(oc.step([0.2, 0.1], [1.0, 1.0])))
     assert oc.counts == {"n_lost": 1, "n_reset": 0}
+
+
+def test_lost_samples_leave_an_exact_pseudo_jacobian_where_it_is():
+    """On a static plant y(k+1) = B u(k) + c the CFDL model Delta y(k+1) =
+    B Delta u(k) is exact; with Phi1 = B and no noise, lost samples (one,
+    then two in a row) leave the estimate, the inputs and the outputs where
+    the loss-free run has them (the prediction that stands in is exact)."""
+    B, c = np.array([[1.2, 0.3], [-0.2, 0.8]]), np.array([0.1, -0.05])
+    plant = da.affine_plant(
+        lambda x: np.broadcast_to(c, x.shape),
+        lambda x: np.broadcast_to(B, (*x.shape[:-1], 2, 2)),
+        s=2,
+    )
+    n_steps = 40
+    y_d = da.PAPER.with_(n_steps=n_steps).reference()
+    noise = np.zeros((2, n_steps))
+    ctrl = MFACController(2, Phi1=B)
+    x0 = c  # y(0) = B u(-1) + c with the controller's u(-1) = 0
+    free = da.run_closed_loop(plant, ctrl, y_d, noise, x0=x0)
+    lost = np.zeros(n_steps, dtype=bool)
+    lost[[6, 15, 16]] = True
+    run = da.run_closed_loop(plant, ctrl, y_d, noise, x0=x0, lost=lost)
+    np.testing.assert_allclose(free.final_state.Phi, B, rtol=1e-12)
+    np.testing.assert_allclose(run.final_state.Phi, free.final_state.Phi, rtol=1e-9)
+    np.testing.assert_allclose(run.u, free.u, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(run.y, free.y, rtol=1e-9, atol=1e-12)
+    assert run.final_state.counts[0] == 3
 
 
 @pytest.mark.parametrize(
@@ -393,7 +440,7 @@ def test_summary_and_policy_protocol():
     assert "Phi_hat[0..1,0..1]" in text
     assert isinstance(ctrl.policy, da.Policy)
     fields = ctrl.policy.state_fields
-    assert sum(f.size for f in fields) == ctrl.nstates == 13
+    assert sum(f.size for f in fields) == ctrl.nstates == 14
     state = ctrl.policy.initial_state((3,), rng=0)
     assert state.Phi.shape == (3, 2, 2) and state.counts.shape == (3, 2)
     one = ctrl.policy.initial_state()

@@ -60,6 +60,7 @@ def random_state(rng, s, m, k=5):
         rng.normal(size=s),
         rng.normal(size=s),
         k,
+        np.zeros(s),
     )
 
 
@@ -128,7 +129,7 @@ def test_signs_follow_the_gradient_with_b_positive():
     """Output above the model with r, y > 0: theta1 falls, theta2 rises."""
     ctrl = MRACController(1, a_m=0.5)
     one = [np.array([v]) for v in (0.2, 0.2, 0.3, 1.0)]  # y_m, psi_y, y, r
-    state = MRACState(np.array([[1.0, 0.5]]), *one, 3)
+    state = MRACState(np.array([[1.0, 0.5]]), *one, 3, np.zeros(1))
     _, new, _ = ctrl.policy.advance(state, np.array([0.4]), np.array([1.0]))
     assert new.theta[0, 0] < 1.0 and new.theta[0, 1] > 0.5
 
@@ -144,19 +145,71 @@ def test_first_step_does_not_adapt_and_starts_the_model_at_the_plant():
     assert diag.innovation is None
 
 
-def test_lost_sample_skips_that_loops_adaptation(rng):
-    ctrl = MRACController(2)
+def test_a_lost_sample_takes_y_m_and_skips_two_adaptations(rng):
+    """Loop 0 loses y_0(k): y_m,0(k) stands in for it in the law, in phi(k)
+    and in psi_y(k+1); loop 0 is not adapted at k, nor at k + 1 (phi(k)
+    holds the stand-in), and is again at k + 2, by the normalised rule
+    written out; loop 1 adapts throughout."""
+    ctrl = MRACController(2, a_m=0.3)  # gamma = 0.5, alpha = 0.1
+    pol = ctrl.policy
     state = random_state(rng, 2, 2)
-    y = np.array([np.nan, 0.3])
-    u, new, diag = ctrl.policy.advance(state, y, np.array([0.5, -0.5]))
+    r = np.array([0.5, -0.5])
+    u, new, diag = pol.advance(state, np.array([np.nan, 0.3]), r)
     np.testing.assert_array_equal(new.theta[0], state.theta[0])  # held
     assert not np.array_equal(new.theta[1], state.theta[1])
-    held = state.y_prev[0]  # the last good y_0 stands in for the lost one
+    stand_in = state.y_m[0]  # the model's y_m(k), not the last good y(k-1)
     assert u[0] == pytest.approx(
-        state.theta[0, 0] * 0.5 - state.theta[0, 1] * held, abs=1e-15
+        state.theta[0, 0] * 0.5 - state.theta[0, 1] * stand_in, abs=1e-15
+    )
+    assert new.y_prev[0] == stand_in
+    assert new.psi_y[0] == pytest.approx(
+        0.3 * state.psi_y[0] + 0.7 * stand_in, abs=1e-15
     )
     assert np.isnan(diag.innovation[0]) and np.isfinite(diag.innovation[1])
     assert np.all(np.isfinite(new.y_m)) and np.all(np.isfinite(u))
+    # k + 1: e_0(k+1) is measured again, but phi(k) holds the stand-in
+    y1 = np.array([0.2, 0.1])
+    _, after, diag = pol.advance(new, y1, r)
+    np.testing.assert_array_equal(after.theta[0], new.theta[0])
+    assert not np.array_equal(after.theta[1], new.theta[1])
+    assert diag.innovation[0] == pytest.approx(y1[0] - new.y_m[0], abs=1e-15)
+    # k + 2: theta - gamma e(k+2) phi(k+1) / (alpha + |phi(k+1)|^2)
+    y2 = np.array([0.25, 0.05])
+    _, last, _ = pol.advance(after, y2, r)
+    phi = [r[0], -y1[0]]
+    e = y2[0] - after.y_m[0]
+    norm = 0.1 + phi[0] ** 2 + phi[1] ** 2
+    expected = [after.theta[0, m] - 0.5 * e * phi[m] / norm for m in range(2)]
+    np.testing.assert_allclose(last.theta[0], expected, rtol=1e-14)
+
+
+@pytest.mark.parametrize("rule", ["normalised", "mit"])
+def test_the_ideal_gains_stay_put_through_lost_samples(rule):
+    """Noise-free plant of the assumed structure, theta_0 = theta*: model
+    following is exact, and lost samples (one, then two in a row) leave the
+    gains and the inputs where the loss-free run has them."""
+    a, b, c = np.array([0.9, 0.8]), np.array([0.5, 1.0]), np.array([0.05, -0.1])
+
+    def G(x):
+        g = np.zeros((*x.shape[:-1], 2, 2))
+        g[..., 0, 0], g[..., 1, 1] = b
+        return g
+
+    plant = da.affine_plant(lambda x: x * a + c, G, s=2, dt=DT)
+    a_m = reference_model_pole(DT)
+    # y(k+1) = a y + b (theta1 r - theta2 y - theta3) + c = a_m y + (1 - a_m) r
+    ideal = np.stack([(1 - a_m) / b, (a - a_m) / b, c / b], axis=-1)
+    ctrl = MRACController(2, offset=True, rule=rule)
+    n_steps = 60
+    y_d, noise = square_reference(2, n_steps), np.zeros((2, n_steps))
+    x0, z0 = np.array([0.2, -0.1]), ideal.ravel()
+    free = da.run_closed_loop(plant, ctrl, y_d, noise, z0=z0, x0=x0)
+    lost = np.zeros(n_steps, dtype=bool)
+    lost[[5, 20, 21]] = True
+    run = da.run_closed_loop(plant, ctrl, y_d, noise, z0=z0, x0=x0, lost=lost)
+    np.testing.assert_allclose(free.final_state.theta, ideal, rtol=1e-12)
+    np.testing.assert_allclose(run.final_state.theta, free.final_state.theta, rtol=1e-9)
+    np.testing.assert_allclose(run.u, free.u, rtol=1e-9, atol=1e-12)
 
 
 def test_reference_model_pole():
@@ -335,7 +388,7 @@ def test_summary_and_printing():
     text = str(ctrl)
     assert "<MRACController>: mrac" in text
     assert "a_m = 0.2" in text and "rule = mit" in text and "theta3_i" in text
-    assert "States (15): theta[0..1,0..2], y_m[0..1], psi_y[0..1]" in text
+    assert "States (17): theta[0..1,0..2], y_m[0..1], psi_y[0..1]" in text
     assert ctrl.policy.with_params(u_max=1.0).u_max == 1.0
     assert ctrl.policy.with_params().u_max is None
 

@@ -95,7 +95,7 @@ def test_gradient_step_and_law_follow_the_equations(rng, eta, mu):
         y2, y1, u2 = rng.normal(size=s), rng.normal(size=s), rng.normal(size=s)
         x_prev = np.concatenate([y2, y1, u2])  # x_{k-1} = [y_{k-2}, y_{k-1}, u_{k-2}]
         u1, y, y_d = rng.normal(size=s), rng.normal(size=s), rng.normal(size=s)
-        state = NNGDState(z, x_prev, u1, 4, np.zeros(1))
+        state = NNGDState(z, x_prev, u1, 4, np.zeros(1), np.zeros(()))
         u, new, diag = pol.advance(state, y, y_d)
         # e_k = y_k - (f~(x_{k-1}) + G~(x_{k-1}) u_{k-1}), H = d y_hat / dz
         e = y - hand_prediction(z, x_prev, u1, s, lf, lg)
@@ -207,7 +207,8 @@ def test_python_control_loop_equals_native():
     state = ctrl.unpack(resp.states[2:, 10])
     u_vec, new_vec, _ = advance(state, resp.outputs[:2, 10], y_d[:, 11])
     np.testing.assert_allclose(u_vec, native.u[:, 10], rtol=0, atol=1e-12)
-    assert ctrl.state_labels[-1] == "n_lost" and ctrl.nstates == 65 + 2 + 2 + 2
+    assert ctrl.state_labels[-2:] == ["n_lost", "substituted"]
+    assert ctrl.nstates == 65 + 2 + 2 + 1 + 1 + 1
 
 
 def test_u_max_as_a_simulation_parameter_equals_a_controller_built_so():
@@ -229,22 +230,84 @@ def test_u_max_as_a_simulation_parameter_equals_a_controller_built_so():
     assert not np.array_equal(via.outputs, free.outputs)
 
 
-def test_a_lost_sample_skips_the_step_and_keeps_the_regressor():
-    ctrl = NNGDCEController(2)
+def test_a_lost_sample_takes_the_prediction_and_skips_n_plus_one_steps(rng):
+    """n = 2: a lost y_k is replaced in x_k by y_hat_k = f~(x_{k-1}) +
+    G~(x_{k-1}) u_{k-1} (the networks written out again); no gradient step
+    at k, k + 1, k + 2 (x_k, x_{k+1} hold y_hat_k), one at k + 3, where
+    x_{k+2} holds measured outputs only."""
+    s, lf, lg = 2, 3, 2
+    ctrl = small_controller()
     pol = ctrl.policy
     state = pol.initial_state(rng=0)
     for y in ([0.1, 0.2], [0.3, -0.1]):
         _, state, _ = pol.advance(state, np.array(y), np.ones(2))
     u, lost, diag = pol.advance(state, np.full(2, np.nan), np.ones(2))
     np.testing.assert_array_equal(lost.z, state.z)
-    np.testing.assert_array_equal(lost.x_prev, state.x_prev)
+    y_hat = hand_prediction(state.z, state.x_prev, state.u_prev, s, lf, lg)
+    # x_k = [y_{k-1}, y_hat_k, u_{k-1}]
+    np.testing.assert_array_equal(lost.x_prev[:2], state.x_prev[2:4])
+    np.testing.assert_allclose(lost.x_prev[2:4], y_hat, rtol=1e-12)
+    np.testing.assert_array_equal(lost.x_prev[4:], state.u_prev)
     assert np.all(np.isfinite(u)) and np.isnan(diag.innovation).all()
     assert lost.counts[0] == 1
+    state = lost
+    for k, y in enumerate(([0.2, 0.1], [0.25, 0.05], [0.3, 0.0])):
+        before = state
+        _, state, diag = pol.advance(state, np.array(y), np.ones(2))
+        if k < 2:  # x_{k-1} holds y_hat
+            np.testing.assert_array_equal(state.z, before.z)
+            assert np.isnan(diag.innovation).all()
+    # the step with y_{k+3} against x_{k+2}: z + eta H' e / (mu + ||H||^2)
+    e = np.array(y) - hand_prediction(before.z, before.x_prev, before.u_prev, s, lf, lg)
+    H = fd_jacobian(before.z, before.x_prev, before.u_prev, s, lf, lg)
+    expected = before.z + H.T @ e / (1.0 + np.sum(H * H))
+    np.testing.assert_allclose(diag.innovation, e, rtol=1e-12)
+    np.testing.assert_allclose(state.z, expected, rtol=1e-6, atol=1e-9)
+    assert not np.allclose(state.z, before.z)
     oc = da.OnlineController(ctrl, rng=0)
     oc.step([0.1, 0.2], [1.0, 1.0])
     oc.step(None, [1.0, 1.0])
     assert np.all(np.isfinite(oc.step([0.2, 0.1], [1.0, 1.0])))
     assert oc.counts == {"n_lost": 1}
+
+
+def model_class_plant(ctrl, z_true):
+    """The plant y(k+1) = f~(x_k; z_true) + G~(x_k; z_true) u(k): the model
+    class of ``ctrl`` holds it exactly."""
+    layout = ctrl.layout
+    return da.affine_plant(
+        lambda x: layout.evaluate(z_true, x)[0],
+        lambda x: layout.evaluate(z_true, x)[1],
+        s=2,
+        n=2,
+        p=1,
+    )
+
+
+def test_lost_samples_leave_the_true_weights_where_they_are():
+    """Noise-free plant in the model class, z_0 = its weights: lost samples
+    (one, then two in a row) leave z and the inputs where the loss-free run
+    has them; a jump of the plant hidden in each lost sample, which the
+    prediction that stands in cannot know, teaches nothing either (a step
+    that paired y_{k+1} with an x_k holding it would)."""
+    ctrl = small_controller(u_max=2.0)
+    z_true = np.random.default_rng(5).uniform(-1.0, 1.0, ctrl.n_weights)
+    plant, n_steps = model_class_plant(ctrl, z_true), 40
+    y_d = da.PAPER.with_(n_steps=n_steps).reference()
+    noise = np.zeros((2, n_steps))
+    lost = np.zeros(n_steps, dtype=bool)
+    lost[[6, 15, 16]] = True
+    free = da.run_closed_loop(plant, ctrl, y_d, noise, z0=z_true)
+    run = da.run_closed_loop(plant, ctrl, y_d, noise, z0=z_true, lost=lost)
+    np.testing.assert_allclose(free.final_state.z, z_true, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(run.final_state.z, free.final_state.z, rtol=1e-9)
+    np.testing.assert_allclose(run.u, free.u, rtol=1e-9, atol=1e-12)
+    for k in np.flatnonzero(lost):
+        noise[:, k - 1] = [0.3, -0.2]  # e_k: y_k jumps, unseen
+    jumps = da.run_closed_loop(plant, ctrl, y_d, noise, z0=z_true, lost=lost)
+    np.testing.assert_allclose(jumps.final_state.z, z_true, rtol=1e-9, atol=1e-12)
+    seen = da.run_closed_loop(plant, ctrl, y_d, noise, z0=z_true)  # the test can tell
+    assert not np.allclose(seen.final_state.z, z_true, rtol=1e-3)
 
 
 @pytest.mark.parametrize(

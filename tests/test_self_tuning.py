@@ -99,7 +99,7 @@ def test_first_order_step_by_hand(rng):
     y_prev, u_prev = rng.normal(size=2), rng.normal(size=2)
     phi = np.column_stack([-y_prev, u_prev, np.ones(2)])
     design, _ = ctrl.policy.design(theta)
-    state = STRState(theta, P, design, phi, rng.normal(size=2), 7)
+    state = STRState(theta, P, design, phi, rng.normal(size=2), 7, np.zeros(2))
     y, r = rng.normal(size=2), rng.normal(size=2)
     u, new, diag = ctrl.policy.advance(state, y, r)
     for i in range(2):
@@ -148,7 +148,8 @@ def test_second_order_law_by_hand(rng):
     P = 1e-3 * random_spd(rng, 5)[None]
     y1, y2, u1, u2 = 0.4, 0.1, -0.3, 0.2  # y(k-1), y(k-2), u(k-1), u(k-2)
     phi = np.array([[-y1, -y2, u1, u2, 1.0]])
-    state = STRState(theta, P, ctrl.policy.design(theta)[0], phi, np.array([0.7]), 9)
+    design = ctrl.policy.design(theta)[0]
+    state = STRState(theta, P, design, phi, np.array([0.7]), 9, np.zeros(1))
     y, r, r_prev = 0.45, 0.8, 0.7
     u, new, _ = ctrl.policy.advance(state, np.array([y]), np.array([r]))
     th, _, _ = rls_by_hand(theta[0].tolist(), P[0].tolist(), phi[0].tolist(), y, 0.99)
@@ -214,7 +215,8 @@ def test_guard_keeps_the_last_defined_design(rng):
     theta = np.array([[-0.8, 0.01, 0.0], [-0.8, 0.6, 0.0]])  # loop 0: b0 < b_min
     P = np.broadcast_to(1e-12 * np.eye(3), (2, 3, 3)).copy()  # theta barely moves
     old = rng.normal(size=(2, 6))
-    state = STRState(theta, P, old, np.array([[-0.1, 0.2, 1.0]] * 2), np.zeros(2), 4)
+    phi = np.array([[-0.1, 0.2, 1.0]] * 2)
+    state = STRState(theta, P, old, phi, np.zeros(2), 4, np.zeros(2))
     u, new, _ = ctrl.policy.advance(state, np.array([0.1, 0.1]), np.array([0.5, 0.5]))
     np.testing.assert_array_equal(new.design[0], old[0])  # held
     np.testing.assert_allclose(new.design[1], ctrl.policy.design(new.theta[1])[0])
@@ -226,17 +228,79 @@ def test_guard_keeps_the_last_defined_design(rng):
     assert not defined and np.all(np.isnan(design))
 
 
-def test_lost_sample_skips_that_loops_correction(rng):
-    ctrl = STRController(2)
-    state = ctrl.policy.initial_state()
-    _, state, _ = ctrl.policy.advance(state, np.array([0.1, 0.2]), np.array([0.5, 0.5]))
-    u, new, diag = ctrl.policy.advance(state, np.array([np.nan, 0.3]), np.ones(2))
+def test_a_lost_sample_skips_that_loops_corrections_while_phi_holds_it(rng):
+    """n_a = 2, loop 0 loses y_0(k): its prediction phi_0(k-1)' theta_0
+    stands in for y_0(k) in the law and in phi_0(k); loop 0 is not
+    corrected at k, k + 1, k + 2 (phi_0(k), phi_0(k+1) hold the stand-in)
+    and is at k + 3, by RLS with forgetting written out; loop 1 throughout."""
+    ctrl = STRController(2, 2)
+    pol = ctrl.policy
+    state = pol.initial_state()
+    for y in ([0.1, 0.2], [0.15, 0.1]):
+        _, state, _ = pol.advance(state, np.array(y), np.array([0.5, 0.5]))
+    u, new, diag = pol.advance(state, np.array([np.nan, 0.3]), np.ones(2))
     np.testing.assert_array_equal(new.theta[0], state.theta[0])
     np.testing.assert_array_equal(new.P[0], state.P[0])
     assert not np.array_equal(new.theta[1], state.theta[1])
     prediction = float(state.phi[0] @ state.theta[0])  # stands in for y_0
     assert new.phi[0, 0] == pytest.approx(-prediction, abs=1e-15)
+    assert new.phi[0, 1] == state.phi[0, 0]  # -y_0(k-1), measured
     assert np.isnan(diag.innovation[0]) and np.all(np.isfinite(u))
+    for y in ([0.2, 0.25], [0.3, 0.2]):  # k + 1, k + 2: phi_0 holds it
+        before = new
+        _, new, diag = pol.advance(new, np.array(y), np.ones(2))
+        np.testing.assert_array_equal(new.theta[0], before.theta[0])
+        np.testing.assert_array_equal(new.P[0], before.P[0])
+        assert not np.array_equal(new.theta[1], before.theta[1])
+        assert np.isnan(diag.innovation[0]) and np.isfinite(diag.innovation[1])
+    before, y = new, 0.35  # k + 3: phi_0(k+2) holds measured outputs only
+    _, new, diag = pol.advance(new, np.array([y, 0.2]), np.ones(2))
+    th, P_i, eps = rls_by_hand(
+        before.theta[0].tolist(), before.P[0].tolist(), before.phi[0].tolist(), y, 0.95
+    )
+    np.testing.assert_allclose(new.theta[0], th, rtol=1e-13)
+    np.testing.assert_allclose(new.P[0], P_i, rtol=1e-12)
+    assert diag.innovation[0] == pytest.approx(eps, abs=1e-15)
+
+
+def first_order_plant_with_offset():
+    """y(k+1) = 0.9 y(k) + 0.5 u(k) + 0.3: theta = [-0.9, 0.5, 0.3]."""
+    return da.affine_plant(
+        lambda x: 0.9 * x + 0.3, lambda x: 0.5 * np.ones((*x.shape, 1)), s=1, dt=DT
+    )
+
+
+LOSS_CASES = {
+    1: (first_order_plant_with_offset, [-0.9, 0.5, 0.3]),
+    2: (lambda: second_order_plant(c=0.4), [-1.5, 0.7, 0.5, 0.3, 0.4]),
+}
+
+
+@pytest.mark.parametrize("n_a", [1, 2])
+def test_lost_samples_leave_the_true_model_where_it_is(n_a):
+    """Noise-free plant of the model's structure, theta_0 = the truth (and
+    the default forgetting). Lost samples (one, then two in a row) leave
+    theta and the inputs where the loss-free run has them; and a jump of
+    the plant hidden in each lost sample, which the prediction that stands
+    in cannot know, teaches nothing either (every measured sample fits the
+    truth; a correction with phi(k) holding the stand-in would not)."""
+    make_plant, truth = LOSS_CASES[n_a]
+    n_steps = 60
+    y_d, noise = square_reference(1, n_steps), np.zeros((1, n_steps))
+    lost = np.zeros(n_steps, dtype=bool)
+    lost[[10, 30, 31]] = True
+    ctrl = STRController(1, n_a, theta0=truth)
+    free = da.run_closed_loop(make_plant(), ctrl, y_d, noise)
+    run = da.run_closed_loop(make_plant(), ctrl, y_d, noise, lost=lost)
+    np.testing.assert_allclose(free.final_state.theta[0], truth, rtol=1e-12)
+    np.testing.assert_allclose(run.final_state.theta, free.final_state.theta, rtol=1e-9)
+    np.testing.assert_allclose(run.u, free.u, rtol=1e-9, atol=1e-12)
+    for k in np.flatnonzero(lost):
+        noise[:, k - 1] = 0.2  # e(k): y(k) jumps, unseen
+    jumps = da.run_closed_loop(make_plant(), ctrl, y_d, noise, lost=lost)
+    np.testing.assert_allclose(jumps.final_state.theta[0], truth, rtol=1e-9)
+    seen = da.run_closed_loop(make_plant(), ctrl, y_d, noise)  # the test can tell
+    assert not np.allclose(seen.final_state.theta[0], truth, rtol=1e-3)
 
 
 # -- batch, python-control and the native loop ------------------------------
@@ -421,9 +485,9 @@ def test_defaults_summary_and_printing():
     assert "<STRController>: str" in text
     assert "a1, a2, b0, b1, c" in text and "A_o = q - 0.1" in text
     assert "lambda = 0.95, P0 = 10 I, b_min = 0.01, u_max = 4" in text
-    assert "States (85): theta[0..1,0..4], P[0..1,0..4,0..4], design[0..1,0..5]" in text
+    assert "States (87): theta[0..1,0..4], P[0..1,0..4,0..4], design[0..1,0..5]" in text
     one = STRController(1, offset=False)
-    assert one.nstates == 2 + 4 + 6 + 2 + 1 + 1 and "a1, b0)" in str(one)
+    assert one.nstates == 2 + 4 + 6 + 2 + 1 + 1 + 1 and "a1, b0)" in str(one)
 
 
 def test_protocol_contracts_and_the_live_loop():

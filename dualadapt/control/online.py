@@ -88,9 +88,10 @@ class OnlineController:
         Parameters
         ----------
         y : array_like, shape (s,) or None
-            The measured y_k. None, NaN or inf: the sample was lost (the
-            estimator skips its correction, the law uses the last good
-            regressor).
+            The measured y_k. None, NaN or inf: the sample was lost; the
+            controller answers it by the package's rule
+            (:mod:`dualadapt.control.lost_samples`: its prediction stands
+            in for y_k, no correction learns from it).
         r : array_like, shape (s,)
             The reference one step ahead, y_d,k+1.
 

@@ -12,8 +12,10 @@ from typing import NamedTuple
 import numpy as np
 
 from ..._validation import parameter_error, short_form
+from ...model.affine import affine_output
 from ...model.plants import AffinePlant
 from ..idc import ce_weighting, idc_solve
+from ..lost_samples import is_lost, substitute_lost
 from ..policy import (
     Diagnostics,
     PolicyIOSystem,
@@ -125,12 +127,16 @@ class KnownModelPolicy:
     def advance(self, state: KnownModelState, y, y_d):
         """One sample: u_k from the true f(x_k), G(x_k) by (11) with Q4 = 0.
 
+        A lost y_k is replaced in x_k by the true model's prediction
+        f(x_{k-1}) + G(x_{k-1}) u_{k-1} (rule 1 of
+        :mod:`dualadapt.control.lost_samples`; there is nothing to learn).
+
         Parameters
         ----------
         state : KnownModelState
             The state at step k (x_{k-1}, u_{k-1}).
         y : ndarray, shape (..., s)
-            Measurement y_k.
+            Measurement y_k; NaN or inf marks a lost sample.
         y_d : ndarray, shape (..., s)
             Reference y_d,k+1.
 
@@ -143,6 +149,12 @@ class KnownModelPolicy:
         diagnostics : Diagnostics
             Both fields None: there is no estimator.
         """
+        y = np.asarray(y, dtype=float)
+        lost = is_lost(y)
+        if lost.any():  # y_{k|k-1} of (1) with the true f, G stands in for y_k
+            x_prev, u_prev = state.x_prev, state.u_prev
+            y_hat = affine_output(self.plant.f(x_prev), self.plant.G(x_prev), u_prev)
+            y = substitute_lost(y, lost, y_hat)
         x = self.plant.regressor.shift(state.x_prev, y, state.u_prev)  # x_k
         # (11) with f~ = f, G~ = G exactly: no uncertainty terms
         u = idc_solve(self.plant.f(x), self.plant.G(x), y_d, self.q1, self.q2)
@@ -170,6 +182,14 @@ class KnownModelController(PolicyIOSystem):
     -----
     State ``[x (s (n + p)), u_prev (s)]``; the zero state is its correct
     start. python-control ``params`` at simulation time: ``u_max``.
+
+    A lost y_k (NaN or inf; in ``ct.interconnect`` the ``valid`` input of
+    ``PolicyIOSystem(ctrl.policy, dt=dt, valid_input=True)``) is replaced
+    in the regressor x_k by the true model's prediction f(x_{k-1}) +
+    G(x_{k-1}) u_{k-1} of (1) (:mod:`dualadapt.control.lost_samples`):
+    exact up to the noise e_k, so on a noise-free plant a loss changes
+    nothing. From the zero state at k = 0 that is the prediction of a
+    plant at rest at the origin.
 
     Examples
     --------

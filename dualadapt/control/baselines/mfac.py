@@ -42,6 +42,12 @@ from ..._validation import (
     parameter_error,
     short_form,
 )
+from ..lost_samples import (
+    correction_allowed,
+    is_lost,
+    regressor_holds_substitute,
+    substitute_lost,
+)
 from ..policy import (
     Diagnostics,
     PolicyIOSystem,
@@ -206,7 +212,8 @@ class MFACState(NamedTuple):
     Phi : ndarray, shape (..., s, s)
         Phi_hat(k - 1), the last PJM estimate.
     y_prev : ndarray, shape (..., s)
-        y(k - 1), the last good measurement.
+        y(k - 1), or the CFDL prediction that stood in for it where it was
+        lost.
     u_prev : ndarray, shape (..., s)
         u(k - 1), the applied input.
     du_prev : ndarray, shape (..., s)
@@ -215,6 +222,10 @@ class MFACState(NamedTuple):
         Samples taken so far.
     counts : ndarray, shape (..., 2)
         Lost samples and steps at which the reset rule fired, so far.
+    substituted : ndarray, shape (...)
+        1 where y(k - 1) was lost, so that Delta y(k) would hold its
+        stand-in and the PJM is not updated at k
+        (:mod:`dualadapt.control.lost_samples`); else 0.
     """
 
     Phi: np.ndarray
@@ -223,6 +234,7 @@ class MFACState(NamedTuple):
     du_prev: np.ndarray
     k: int
     counts: np.ndarray
+    substituted: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,7 +245,10 @@ class MFACPolicy:
     Delta u(k - 1) (:func:`pjm_update`, then :func:`pjm_reset`); then u(k)
     by :func:`mfac_law` with y*(k + 1) = y_d,k+1, bounded by ``u_max``. At
     k = 0, Phi_hat(0) = Phi_hat(1) and u(-1) = 0. A lost y(k) (NaN or inf)
-    skips the estimate and holds u(k) = u(k - 1).
+    follows :mod:`dualadapt.control.lost_samples`: the CFDL prediction
+    y(k-1) + Phi_hat(k-1) Delta u(k-1) stands in for it in the law and in
+    y(k-1) of the next step, and the estimate is not updated at k nor at
+    k + 1 (whose Delta y(k+1) holds the stand-in).
 
     Parameters
     ----------
@@ -262,7 +277,8 @@ class MFACPolicy:
 
     @property
     def state_fields(self) -> tuple:
-        """The packed state: Phi_hat, y(k-1), u(k-1), Delta u(k-1), k, counts."""
+        """The packed state: Phi_hat, y(k-1), u(k-1), Delta u(k-1), k, counts
+        and whether y(k-1) was substituted."""
         s = self.s
         return (
             StateField("Phi", (s, s), label="Phi_hat"),
@@ -271,6 +287,7 @@ class MFACPolicy:
             StateField("du_prev", (s,)),
             StateField("k", (), integer=True),
             StateField("counts", (2,), labels=("n_lost", "n_reset")),
+            StateField("substituted", ()),
         )
 
     def with_params(self, u_max=None) -> MFACPolicy:
@@ -305,7 +322,7 @@ class MFACPolicy:
         -------
         MFACState
             Phi_hat = Phi1 for every trial (copies), zero y(-1), u(-1),
-            Delta u(-1), k = 0 and zero counts.
+            Delta u(-1), k = 0, zero counts and no substituted output.
 
         Raises
         ------
@@ -324,7 +341,13 @@ class MFACPolicy:
         Phi = np.broadcast_to(self.Phi1, (*batch, s, s)).copy()
         zeros = np.zeros((*batch, s))
         return MFACState(
-            Phi, zeros, zeros.copy(), zeros.copy(), 0, np.zeros((*batch, 2))
+            Phi,
+            zeros,
+            zeros.copy(),
+            zeros.copy(),
+            0,
+            np.zeros((*batch, 2)),
+            np.zeros(batch),
         )
 
     def advance(self, state: MFACState, y, y_d):
@@ -347,28 +370,42 @@ class MFACPolicy:
         diagnostics : Diagnostics
             ``trace_P`` None (no covariance); ``innovation`` the CFDL
             model's a-priori error Delta y(k) - Phi_hat(k-1) Delta u(k-1)
-            (None at k = 0, NaN where y(k) was lost).
+            (None at k = 0, NaN where the estimate was not updated: y(k)
+            lost, or y(k-1) a stand-in).
         """
         y = np.asarray(y, dtype=float)
-        good = np.all(np.isfinite(y), axis=-1)
-        y_seen = np.where(good[..., None], y, state.y_prev)
+        lost = is_lost(y)
         Phi, counts, innovation = state.Phi, state.counts.copy(), None
-        counts[..., 0] += ~good
+        counts[..., 0] += lost
+        du = state.du_prev  # Delta u(k-1)
         if state.k >= 1:
-            dy, du = y_seen - state.y_prev, state.du_prev  # Delta y(k), Delta u(k-1)
+            # the CFDL prediction y(k-1) + Phi_hat(k-1) Delta u(k-1)
+            y_hat = state.y_prev + (Phi @ du[..., :, None])[..., 0]
+        else:  # no increment yet: the last output (zero history)
+            y_hat = state.y_prev
+        y_seen = substitute_lost(y, lost, y_hat)  # stands in for a lost y(k)
+        if state.k >= 1:
+            dy = y_seen - state.y_prev  # Delta y(k)
             innovation = dy - (Phi @ du[..., :, None])[..., 0]
             new = pjm_update(Phi, du, dy, self.eta, self.mu)
             new, reset = pjm_reset(
                 new, self.Phi1, du, self.b1, self.b2, self.alpha, self.epsilon
             )
-            Phi = np.where(good[..., None, None], new, Phi)
+            # no update with a lost y(k), nor with a stand-in y(k-1) in Delta y(k)
+            step = correction_allowed(state.substituted, lost)
+            Phi = np.where(step[..., None, None], new, Phi)
             # an element with phi(1) = 0 has sign 0 and is held at 0, not reset
             fired = np.any(reset & (self.Phi1 != 0), axis=(-2, -1))
-            counts[..., 1] += good & fired
-            innovation = np.where(good[..., None], innovation, np.nan)
+            counts[..., 1] += step & fired
+            innovation = np.where(step[..., None], innovation, np.nan)
+        substituted = state.substituted
+        if lost.any() or np.any(substituted):
+            substituted = regressor_holds_substitute(substituted, lost, 1)
         u = mfac_law(Phi, state.u_prev, y_seen, y_d, self.rho, self.lambda_)
-        u = bound_input(np.where(good[..., None], u, state.u_prev), self.u_max)
-        new_state = MFACState(Phi, y_seen, u, u - state.u_prev, state.k + 1, counts)
+        u = bound_input(u, self.u_max)
+        new_state = MFACState(
+            Phi, y_seen, u, u - state.u_prev, state.k + 1, counts, substituted
+        )
         return u, new_state, Diagnostics(None, innovation)
 
 
@@ -501,14 +538,26 @@ class MFACController(PolicyIOSystem):
     Inputs ``y[i]`` (y(k)) and ``r[i]`` (y*(k + 1)), outputs ``u[i]``, as
     for :class:`DualIDCController`. The state is
     ``[Phi_hat (s * s, row-major), y_prev (s), u_prev (s), du_prev (s), k,
-    n_lost, n_reset]``: the last PJM estimate, y(k-1), u(k-1),
-    Delta u(k-1), the steps taken, lost samples, and steps at which the
+    n_lost, n_reset, substituted]``: the last PJM estimate, y(k-1), u(k-1),
+    Delta u(k-1), the steps taken, lost samples, steps at which the
     reset rule fired (an element with phi_ij(1) = 0 is held at 0 and not
-    counted). Start it from :meth:`initial_state`: python-control's zero
-    state has Phi_hat = 0, so u(0) = 0 and only the reset rule at k = 1
-    brings Phi1 back (one sample late). On a lost
-    sample (NaN or inf natively) the estimate is kept and u(k) = u(k-1).
-    python-control ``params`` at simulation time: ``u_max``.
+    counted), and whether y(k-1) was a stand-in. Start it from
+    :meth:`initial_state`: python-control's zero state has Phi_hat = 0, so
+    u(0) = 0 and only the reset rule at k = 1 brings Phi1 back (one sample
+    late). python-control ``params`` at simulation time: ``u_max``.
+
+    A lost sample (NaN or inf; in ``ct.interconnect`` the ``valid`` input
+    of ``PolicyIOSystem(ctrl.policy, dt=dt, valid_input=True)``) follows
+    the package's rule (:mod:`dualadapt.control.lost_samples`). The
+    estimate learns from increments, not from a regressor of past outputs:
+    Delta y(k) = y(k) - y(k-1) holds y(k) and the next one holds it too.
+    So a lost y(k) is replaced by the CFDL model's own prediction y(k-1) +
+    Phi_hat(k-1) Delta u(k-1), which the law acts on (the input still
+    moves towards y*(k+1)) and which becomes y(k-1) of step k + 1; the
+    estimate (the projection step and the reset rule) is not updated at k
+    (no Delta y(k)) nor at k + 1 (Delta y(k+1) holds the stand-in), and
+    resumes at k + 2 with the measured y(k+2) - y(k+1) against the applied
+    u(k+1) - u(k).
 
     Examples
     --------
@@ -516,7 +565,7 @@ class MFACController(PolicyIOSystem):
     >>> from dualadapt.control.baselines.mfac import MFACController
     >>> ctrl = MFACController(2, u_max=4.0)
     >>> ctrl.input_labels, ctrl.output_labels, ctrl.nstates
-    (['y[0]', 'y[1]', 'r[0]', 'r[1]'], ['u[0]', 'u[1]'], 13)
+    (['y[0]', 'y[1]', 'r[0]', 'r[1]'], ['u[0]', 'u[1]'], 14)
     """
 
     def __init__(

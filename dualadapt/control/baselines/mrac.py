@@ -33,6 +33,12 @@ from ..._validation import (
     parameter_error,
     short_form,
 )
+from ..lost_samples import (
+    correction_allowed,
+    is_lost,
+    regressor_holds_substitute,
+    substitute_lost,
+)
 from ..policy import (
     Diagnostics,
     PolicyIOSystem,
@@ -159,11 +165,15 @@ class MRACState(NamedTuple):
     psi_y : ndarray, shape (..., s)
         psi_y(k), y filtered by the reference model (MIT sensitivity).
     y_prev : ndarray, shape (..., s)
-        y(k - 1), the last good measurement.
+        y(k - 1), or y_m(k - 1) where that sample was lost.
     r_prev : ndarray, shape (..., s)
         r(k - 1) = y_d,k.
     k : int
         Samples taken so far.
+    substituted : ndarray, shape (..., s)
+        Per loop, 1 where y(k - 1) was lost, so that phi(k-1) and psi_y(k)
+        hold y_m(k - 1) in its place and loop i is not adapted at k
+        (:mod:`dualadapt.control.lost_samples`); else 0.
     """
 
     theta: np.ndarray
@@ -172,6 +182,7 @@ class MRACState(NamedTuple):
     y_prev: np.ndarray
     r_prev: np.ndarray
     k: int
+    substituted: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,7 +193,9 @@ class MRACPolicy:
     :func:`mrac_adapt`; u(k) = theta1 r(k) - theta2 y(k) (- theta3), bounded by
     ``u_max``; then y_m(k+1) = a_m y_m(k) + (1 - a_m) r(k) and
     psi_y(k+1) = a_m psi_y(k) + (1 - a_m) y(k), with r(k) = y_d,k+1. At
-    k = 0 the model starts at the plant: y_m(0) = psi_y(0) = y(0).
+    k = 0 the model starts at the plant: y_m(0) = psi_y(0) = y(0). A lost
+    y_i(k) follows :mod:`dualadapt.control.lost_samples` loop by loop (see
+    :meth:`advance`).
 
     Parameters
     ----------
@@ -221,7 +234,8 @@ class MRACPolicy:
 
     @property
     def state_fields(self) -> tuple:
-        """The packed state: theta, y_m, psi_y, y(k-1), r(k-1), k."""
+        """The packed state: theta, y_m, psi_y, y(k-1), r(k-1), k and, per
+        loop, whether the last sample was substituted."""
         s = self.s
         return (
             StateField("theta", (s, self.m)),
@@ -230,6 +244,7 @@ class MRACPolicy:
             StateField("y_prev", (s,)),
             StateField("r_prev", (s,)),
             StateField("k", (), integer=True),
+            StateField("substituted", (s,)),
         )
 
     def with_params(self, u_max=None) -> MRACPolicy:
@@ -287,14 +302,19 @@ class MRACPolicy:
             batch = z0.shape[:-1]
             theta = z0.reshape(*batch, s, m).copy()
         zeros = np.zeros((*batch, s))
-        return MRACState(theta, zeros, zeros.copy(), zeros.copy(), zeros.copy(), 0)
+        return MRACState(
+            theta, zeros, zeros.copy(), zeros.copy(), zeros.copy(), 0, zeros.copy()
+        )
 
     def advance(self, state: MRACState, y, y_d):
         """One sample: adapt with e(k), then u(k) from y(k), r(k) = y_d,k+1.
 
-        A loop whose y_i(k) is not finite (a lost sample) is not adapted at
-        this step, and its last good y_i stands in for y_i(k) in the law
-        and the filters.
+        A loop whose y_i(k) is not finite (a lost sample) follows
+        :mod:`dualadapt.control.lost_samples`: the reference model's
+        y_m,i(k), what model following makes y_i(k), stands in for it in
+        the law, in phi(k) and in the filter psi_y (at k = 0, before the
+        model starts, the zero history's y_i(-1)); the loop is not adapted
+        at k nor at k + 1, whose phi(k) and psi_y(k+1) hold the stand-in.
 
         Parameters
         ----------
@@ -320,20 +340,28 @@ class MRACPolicy:
         shape = np.broadcast_shapes(y.shape, r.shape, state.y_prev.shape)
         y, r = np.broadcast_to(y, shape), np.broadcast_to(r, shape)
         a_m, theta, innovation = self.a_m, state.theta, None
-        good = np.isfinite(y)
-        y = np.where(good, y, state.y_prev)  # a lost y_i: its last good value
+        lost = is_lost(y[..., None])  # per loop: loop i's sample is y_i(k)
         if state.k == 0:
+            # no model yet: a lost y_i(0) takes the zero history's y_i(-1)
+            y = substitute_lost(y[..., None], lost, state.y_prev[..., None])[..., 0]
             y_m = psi_y = y  # the model starts at the plant's output
         else:
             y_m, psi_y = state.y_m, state.psi_y
-            e = y - y_m
+            # the model's expected y(k): with the ideal gains y(k) = y_m(k)
+            y = substitute_lost(y[..., None], lost, y_m[..., None])[..., 0]
+            e = y - y_m  # e(k), zero where y(k) was lost
             if self.rule == "normalised":  # phi(k-1)
                 regressor = _regressor(state.r_prev, state.y_prev, self.offset)
             else:  # MIT: psi(k), r and y filtered by the reference model
                 regressor = _regressor(y_m, psi_y, self.offset)
             adapted = mrac_adapt(theta, e, regressor, self.gamma, self.alpha, self.rule)
-            theta = np.where(good[..., None], adapted, theta)
-            innovation = np.where(good, e, np.nan)
+            # no step with a lost y(k), nor with phi(k-1), psi_y(k) holding y_m
+            step = correction_allowed(state.substituted, lost)
+            theta = np.where(step[..., None], adapted, theta)
+            innovation = np.where(lost, np.nan, e)
+        substituted = state.substituted
+        if lost.any() or np.any(substituted):
+            substituted = regressor_holds_substitute(substituted, lost, 1)
         phi = _regressor(r, y, self.offset)  # phi(k)
         u = bound_input(np.sum(theta * phi, axis=-1), self.u_max)
         new = MRACState(
@@ -343,6 +371,7 @@ class MRACPolicy:
             y,
             r,
             state.k + 1,
+            substituted,
         )
         return u, new, Diagnostics(None, innovation)
 
@@ -455,11 +484,24 @@ class MRACController(PolicyIOSystem):
     gains may wind up), so keep u_max above what model following needs.
 
     At k = 0 there is no adaptation and the model starts at the plant,
-    y_m(0) = psi_y(0) = y(0). A lost sample (non-finite y_i) skips loop
-    i's adaptation and reuses its last good y_i. The zero state is a valid
-    start (theta = 0, the default). State ``[theta (s x m, row-major),
-    y_m (s), psi_y (s), y_prev (s), r_prev (s), k]``. python-control
+    y_m(0) = psi_y(0) = y(0). The zero state is a valid start (theta = 0,
+    the default). State ``[theta (s x m, row-major), y_m (s), psi_y (s),
+    y_prev (s), r_prev (s), k, substituted (s)]``. python-control
     ``params`` at simulation time: ``u_max``.
+
+    Lost samples (:mod:`dualadapt.control.lost_samples`), loop by loop. The
+    adaptation does not use a finite regressor of past outputs but the
+    error e(k), phi(k-1) and, for the MIT rule, the IIR filter psi_y. A
+    lost y_i(k) is replaced by the reference model's y_m,i(k), the value
+    the error model expects (e(k) = 0): the law, phi(k) and psi_y(k+1) use
+    it, so that with the ideal gains theta* a loss changes nothing at all.
+    Loop i is not adapted at k (no e(k)) nor at k + 1, where phi(k) (the
+    normalised rule) and psi_y(k+1) (the MIT rule, weight 1 - a_m) hold
+    the stand-in; e(k+1) = y(k+1) - y_m(k+1) is measured again. From
+    k + 2 on the MIT filter still remembers the stand-in with the weight
+    (1 - a_m) a_m^j, as it remembers every past output: the sensitivity is
+    an approximation anyway (see above), and the stand-in is the model's
+    own expected output, not a value the plant contradicts.
 
     Defaults: gamma = 0.5, alpha = 0.1, the best of the grid of
     docs/baselines.md (``docs/experiments/tune_baselines.py``); tau_m =
@@ -477,7 +519,7 @@ class MRACController(PolicyIOSystem):
     >>> from dualadapt.control.baselines.mrac import MRACController
     >>> ctrl = MRACController(2, a_m=0.2, u_max=4.0)
     >>> ctrl.input_labels, ctrl.output_labels, ctrl.nstates
-    (['y[0]', 'y[1]', 'r[0]', 'r[1]'], ['u[0]', 'u[1]'], 13)
+    (['y[0]', 'y[1]', 'r[0]', 'r[1]'], ['u[0]', 'u[1]'], 15)
     """
 
     def __init__(

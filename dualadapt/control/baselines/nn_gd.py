@@ -23,6 +23,12 @@ from ..._validation import (
 )
 from ...model.networks import NetworkLayout
 from ..idc import ce_weighting, idc_solve
+from ..lost_samples import (
+    correction_allowed,
+    is_lost,
+    regressor_holds_substitute,
+    substitute_lost,
+)
 from ..policy import (
     Diagnostics,
     PolicyIOSystem,
@@ -113,6 +119,10 @@ class NNGDState(NamedTuple):
         Samples taken so far.
     counts : ndarray, shape (..., 1)
         Lost samples so far.
+    substituted : ndarray, shape (...)
+        How many regressors from x_{k-1} on hold a predicted output in place
+        of a lost one; no gradient step runs until it is 0
+        (:mod:`dualadapt.control.lost_samples`).
     evaluation : tuple or None
         ``layout.jacobians(z, x_prev)`` if known (not packed into the I/O
         system's state vector: a cache).
@@ -123,6 +133,7 @@ class NNGDState(NamedTuple):
     u_prev: np.ndarray
     k: int
     counts: np.ndarray
+    substituted: np.ndarray
     evaluation: tuple | None = None
 
 
@@ -134,8 +145,10 @@ class NNGDCEPolicy:
     G~(x_{k-1}; z) u_{k-1}) and one normalised gradient step on z; form
     x_k; then u_k = (11) in its certainty-equivalence form with f~(x_k; z),
     G~(x_k; z) and y_d,k+1, bounded by ``u_max``. The timing of
-    :class:`dualadapt.IDCCore`. A lost y_k (NaN or inf) skips the step and
-    the law acts on the last good regressor.
+    :class:`dualadapt.IDCCore`. A lost y_k (NaN or inf) follows
+    :mod:`dualadapt.control.lost_samples`: the prediction y_hat_k stands in
+    for it in x_k, and no gradient step runs at k nor while x_{k-1} holds
+    that prediction.
 
     Parameters
     ----------
@@ -164,7 +177,8 @@ class NNGDCEPolicy:
 
     @property
     def state_fields(self) -> tuple:
-        """The packed state: z, x_{k-1}, u_{k-1}, k, n_lost."""
+        """The packed state: z, x_{k-1}, u_{k-1}, k, n_lost and the
+        regressors still to come that hold a substituted output."""
         N, s, dx = self.layout.n_weights, self.layout.s, self.layout.regressor.dim
         return (
             StateField("z", (N,), label="z_hat"),
@@ -172,6 +186,7 @@ class NNGDCEPolicy:
             StateField("u_prev", (s,)),
             StateField("k", (), integer=True),
             StateField("counts", (1,), labels=("n_lost",)),
+            StateField("substituted", ()),
         )
 
     def with_params(self, u_max=None) -> NNGDCEPolicy:
@@ -239,7 +254,12 @@ class NNGDCEPolicy:
         s, dx = self.layout.s, self.layout.regressor.dim
         zeros = np.zeros
         return NNGDState(
-            z0, zeros((*batch, dx)), zeros((*batch, s)), 0, zeros((*batch, 1))
+            z0,
+            zeros((*batch, dx)),
+            zeros((*batch, s)),
+            0,
+            zeros((*batch, 1)),
+            zeros(batch),
         )
 
     def advance(self, state: NNGDState, y, y_d):
@@ -261,33 +281,42 @@ class NNGDCEPolicy:
         state : NNGDState
         diagnostics : Diagnostics
             ``trace_P`` None (no covariance); ``innovation`` the prediction
-            error e_k (None at k = 0, NaN where y_k was lost).
+            error e_k (None at k = 0, NaN where no step was taken: y_k lost,
+            or x_{k-1} holding a predicted output).
         """
         y = np.asarray(y, dtype=float)
         layout, z, innovation = self.layout, state.z, None
-        good = np.all(np.isfinite(y), axis=-1)
+        lost = is_lost(y)
         counts = state.counts.copy()
-        counts[..., 0] += ~good
+        counts[..., 0] += lost
         if state.k >= 1:
             evaluation = state.evaluation
             if evaluation is None:
                 evaluation = layout.jacobians(z, state.x_prev)
             f, G, A, C = evaluation  # at (z_{k-1}, x_{k-1})
-            y_hat = f + (G @ state.u_prev[..., :, None])[..., 0]
-            e = np.where(good[..., None], y - y_hat, 0.0)
+            y_hat = f + (G @ state.u_prev[..., :, None])[..., 0]  # (5)
+            # no step pairs y_k with a predicted sample in x_{k-1}
+            step = correction_allowed(state.substituted, lost)
+            e = np.where(step[..., None], y - y_hat, 0.0)
             H = prediction_jacobian(A, C, state.u_prev)
             z = np.where(
-                good[..., None], normalised_gradient_step(z, H, e, self.eta, self.mu), z
+                step[..., None], normalised_gradient_step(z, H, e, self.eta, self.mu), z
             )
-            innovation = np.where(good[..., None], e, np.nan)
-        x = layout.regressor.shift(
-            state.x_prev, np.where(good[..., None], y, 0.0), state.u_prev
-        )
-        x = np.where(good[..., None], x, state.x_prev)  # a lost y_k cannot enter x_k
+            innovation = np.where(step[..., None], e, np.nan)
+        else:  # k = 0: no prediction yet, so the last output (zero history)
+            y_hat = layout.regressor.latest_output(state.x_prev)
+        # y_hat_k stands in for a lost y_k in x_k (lost_samples, rule 1)
+        y_in_x = substitute_lost(y, lost, y_hat)
+        x = layout.regressor.shift(state.x_prev, y_in_x, state.u_prev)  # x_k
+        substituted = state.substituted
+        if lost.any() or np.any(substituted):
+            substituted = regressor_holds_substitute(
+                substituted, lost, layout.regressor.n
+            )
         evaluation = layout.jacobians(z, x)  # f~, G~ for the law; reused next step
         u = idc_solve(evaluation[0], evaluation[1], y_d, self.q1, self.q2)  # (11), CE
         u = bound_input(u, self.u_max)
-        new = NNGDState(z, x, u, state.k + 1, counts, evaluation)
+        new = NNGDState(z, x, u, state.k + 1, counts, substituted, evaluation)
         return u, new, Diagnostics(None, innovation)
 
 
@@ -377,11 +406,20 @@ class NNGDCEController(PolicyIOSystem):
 
     Inputs ``y[i]`` (y_k) and ``r[i]`` (y_d,k+1), outputs ``u[i]``, as for
     :class:`DualIDCController`. The state is ``[z_hat (N), x (s (n + p)),
-    u_prev (s), k, n_lost]``; the networks' outputs and Jacobians at the
-    last (z, x) are cached in the state object, not in the vector. Start
-    it from :meth:`initial_state` (a zero z gives G~ = 0 and u = 0, which
-    never excites the plant). python-control ``params`` at simulation
-    time: ``u_max``.
+    u_prev (s), k, n_lost, substituted]``; the networks' outputs and
+    Jacobians at the last (z, x) are cached in the state object, not in
+    the vector. Start it from :meth:`initial_state` (a zero z gives G~ = 0
+    and u = 0, which never excites the plant). python-control ``params``
+    at simulation time: ``u_max``.
+
+    A lost y_k (NaN or inf; in ``ct.interconnect`` the ``valid`` input of
+    ``PolicyIOSystem(ctrl.policy, dt=dt, valid_input=True)``) follows the
+    package's rule (:mod:`dualadapt.control.lost_samples`): the networks'
+    prediction y_hat_k of step 1 (at k = 0 the zero history's last output)
+    stands in for y_k in x_k, so the law acts on where the model expects
+    the plant to be; no gradient step is taken at k, nor at the n steps
+    after it, whose x_{j-1} still holds the prediction (``substituted``
+    counts them down), and ``n_lost`` counts the loss.
 
     Examples
     --------
@@ -389,7 +427,7 @@ class NNGDCEController(PolicyIOSystem):
     >>> from dualadapt.control.baselines.nn_gd import NNGDCEController
     >>> ctrl = NNGDCEController(2, u_max=4.0)
     >>> ctrl.n_weights, ctrl.nstates
-    (65, 71)
+    (65, 72)
     """
 
     def __init__(

@@ -23,6 +23,7 @@ from ..._validation import (
 from ...estimation.rls import RLSFilter, arx_regressor, arx_split, rls_correct
 from ...model.affine import RegressorLayout
 from ..idc import ce_weighting, idc_solve
+from ..lost_samples import is_lost, regressor_holds_substitute, substitute_lost
 from ..policy import (
     Diagnostics,
     PolicyIOSystem,
@@ -85,6 +86,10 @@ class RLSState(NamedTuple):
         Applied input u_{k-1}.
     k : int
         Samples taken so far.
+    substituted : ndarray, shape (...)
+        How many regressors from x_{k-1} on hold a predicted output in place
+        of a lost one; no correction runs until it is 0
+        (:mod:`dualadapt.control.lost_samples`).
     """
 
     theta: np.ndarray
@@ -92,6 +97,7 @@ class RLSState(NamedTuple):
     x_prev: np.ndarray
     u_prev: np.ndarray
     k: int
+    substituted: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,7 +107,11 @@ class RLSCEPolicy:
     Step k: if k >= 1, correct (theta, P) with y_k and
     phi_{k-1} = [x_{k-1}; u_{k-1}; 1] (:func:`rls_correct`); form x_k; then
     u_k by :func:`rls_ce_law` with y_d,k+1, bounded by ``u_max``. The same
-    timing as :class:`dualadapt.IDCCore`.
+    timing as :class:`dualadapt.IDCCore`, and the same rule for a lost
+    sample (:mod:`dualadapt.control.lost_samples`): the prediction
+    y_{k|k-1} = Theta' phi_{k-1} stands in for a lost y_k in x_k, and no
+    correction runs while phi_{k-1} holds such a prediction (there
+    theta_{k+1|k} = theta_{k|k-1}, P_{k+1|k} = P_{k|k-1} + Q_theta).
 
     Parameters
     ----------
@@ -132,7 +142,8 @@ class RLSCEPolicy:
 
     @property
     def state_fields(self) -> tuple:
-        """The packed state: theta, P, x_{k-1}, u_{k-1}, k."""
+        """The packed state: theta, P, x_{k-1}, u_{k-1}, k and the regressors
+        still to come that hold a substituted output."""
         nd, dx = self.theta0.shape[0], self.regressor.dim
         return (
             StateField("theta", (nd,)),
@@ -140,6 +151,7 @@ class RLSCEPolicy:
             StateField("x_prev", (dx,), label="x"),
             StateField("u_prev", (self.s,)),
             StateField("k", (), integer=True),
+            StateField("substituted", ()),
         )
 
     def with_params(self, u_max=None) -> RLSCEPolicy:
@@ -176,7 +188,7 @@ class RLSCEPolicy:
         -------
         RLSState
             theta_0 and P_0 = ``P0`` for every trial (copies), zero
-            regressor and input history, and k = 0.
+            regressor and input history, k = 0 and no substituted output.
 
         Raises
         ------
@@ -196,7 +208,10 @@ class RLSCEPolicy:
         s, dx = self.regressor.s, self.regressor.dim
         theta = np.broadcast_to(theta, (*batch, nd)).copy()
         P = np.broadcast_to(self.P0, (*batch, *self.P0.shape)).copy()
-        return RLSState(theta, P, np.zeros((*batch, dx)), np.zeros((*batch, s)), 0)
+        zeros = np.zeros
+        return RLSState(
+            theta, P, zeros((*batch, dx)), zeros((*batch, s)), 0, zeros(batch)
+        )
 
     def advance(self, state: RLSState, y, y_d):
         """One sample.
@@ -205,7 +220,7 @@ class RLSCEPolicy:
         ----------
         state : RLSState
         y : ndarray, shape (..., s)
-            y_k.
+            y_k; NaN or inf marks a lost sample.
         y_d : ndarray, shape (..., s)
             y_d,k+1.
 
@@ -214,19 +229,37 @@ class RLSCEPolicy:
         u : ndarray, shape (..., s)
         state : RLSState
         diagnostics : Diagnostics
-            tr P_{k+1|k} and i_k (None at k = 0).
+            tr P_{k+1|k} and i_k (None at k = 0; zero where the correction
+            was skipped, as :func:`dualadapt.predictive_update` gives it).
         """
         theta, P, innovation = state.theta, state.P, None
         y = np.asarray(y, float)
+        lost = is_lost(y)
+        held = np.asarray(state.substituted) > 0  # x_{k-1} holds a prediction
+        y_in_x = y
         if state.k == 0:
             check_initial_covariance(P, "RLSCEController")
+            if lost.any():  # no prediction yet: the last output (zero history)
+                y_in_x = substitute_lost(
+                    y, lost, self.regressor.latest_output(state.x_prev)
+                )
         else:
             phi = arx_regressor(state.x_prev, state.u_prev)  # phi_{k-1}
-            theta, P, info = rls_correct(theta, P, phi, y, self.R, self.Q_theta)
+            # no correction pairs y_k with a predicted sample in phi_{k-1}: a
+            # NaN makes rls_correct skip it (theta kept, P + Q_theta)
+            y_seen = np.where(held[..., None], np.nan, y) if held.any() else y
+            theta, P, info = rls_correct(theta, P, phi, y_seen, self.R, self.Q_theta)
             innovation = info.innovation
-        x = self.regressor.shift(state.x_prev, y, state.u_prev)  # x_k
+            # y_{k|k-1} = Theta' phi_{k-1} stands in for a lost y_k in x_k
+            y_in_x = substitute_lost(y, lost, info.y_hat)
+        x = self.regressor.shift(state.x_prev, y_in_x, state.u_prev)  # x_k
+        substituted = state.substituted
+        if lost.any() or held.any():
+            substituted = regressor_holds_substitute(
+                substituted, lost, self.regressor.n
+            )
         u = bound_input(rls_ce_law(theta, x, y_d, self.q1, self.q2), self.u_max)
-        new = RLSState(theta, P, x, u, state.k + 1)
+        new = RLSState(theta, P, x, u, state.k + 1, substituted)
         return u, new, Diagnostics(np.trace(P, axis1=-2, axis2=-1), innovation)
 
 
@@ -284,11 +317,23 @@ class RLSCEController(PolicyIOSystem):
     -----
     Inputs ``y[i]`` (y_k) and ``r[i]`` (y_d,k+1), outputs ``u[i]``, as for
     :class:`DualIDCController`. The state is
-    ``[theta (s d), P (s d * s d, row-major), x (s (n + p)), u_prev (s), k]``.
+    ``[theta (s d), P (s d * s d, row-major), x (s (n + p)), u_prev (s), k,
+    substituted]``.
     Steps are memoised per (state, input), so the estimator update runs
     once per step inside ``ct.interconnect``. Start it from
     :meth:`initial_state`: a zero state has P = 0 and is refused.
     python-control ``params`` at simulation time: ``u_max``.
+
+    A lost y_k (NaN or inf; in ``ct.interconnect`` the ``valid`` input of
+    ``PolicyIOSystem(ctrl.policy, dt=dt, valid_input=True)``) follows the
+    package's rule (:mod:`dualadapt.control.lost_samples`): the ARX
+    prediction y_{k|k-1} = Theta' phi_{k-1} (at k = 0 the zero history's
+    last output) stands in for y_k in x_k, so the law acts on where the
+    model expects the plant to be; the correction with y_k is skipped, and
+    so are the n corrections after it, whose phi_{j-1} still holds the
+    prediction (``substituted`` counts them down). A skipped correction is
+    the Kalman filter's step without a measurement: theta kept, P grown by
+    Q_theta.
 
     The defaults were chosen on the paper scenario (u_max = 4, 200 trials
     from ``SeedSequence(1)``, common random numbers). Median / mean C with
@@ -304,7 +349,7 @@ class RLSCEController(PolicyIOSystem):
     >>> import dualadapt as da
     >>> ctrl = da.RLSCEController(2, u_max=4.0)
     >>> ctrl.input_labels, ctrl.output_labels, ctrl.nstates
-    (['y[0]', 'y[1]', 'r[0]', 'r[1]'], ['u[0]', 'u[1]'], 115)
+    (['y[0]', 'y[1]', 'r[0]', 'r[1]'], ['u[0]', 'u[1]'], 116)
     """
 
     def __init__(

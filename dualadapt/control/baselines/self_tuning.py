@@ -36,6 +36,12 @@ from ..._validation import (
     parameter_error,
     short_form,
 )
+from ..lost_samples import (
+    correction_allowed,
+    is_lost,
+    regressor_holds_substitute,
+    substitute_lost,
+)
 from ..policy import (
     Diagnostics,
     PolicyIOSystem,
@@ -242,6 +248,10 @@ class STRState(NamedTuple):
         r(k-1) = y_d,k.
     k : int
         Samples taken so far.
+    substituted : ndarray, shape (..., s)
+        Per loop, how many regressors from phi_i(k-1) on hold a predicted
+        y_i in place of a lost one; loop i is not corrected until it is 0
+        (:mod:`dualadapt.control.lost_samples`).
     """
 
     theta: np.ndarray
@@ -250,6 +260,7 @@ class STRState(NamedTuple):
     phi: np.ndarray
     r_prev: np.ndarray
     k: int
+    substituted: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -260,7 +271,9 @@ class STRPolicy:
     phi_i(k-1) (:func:`rls_forgetting`); redesign (:func:`str_design`),
     keeping the last design where the new one is not defined; u(k) by
     :func:`str_law` with r(k) = y_d,k+1, bounded by ``u_max``; shift the
-    regressor with y(k) and the applied u(k).
+    regressor with y(k) and the applied u(k). A lost y_i(k) follows
+    :mod:`dualadapt.control.lost_samples` loop by loop (see
+    :meth:`advance`).
 
     Parameters
     ----------
@@ -305,7 +318,8 @@ class STRPolicy:
 
     @property
     def state_fields(self) -> tuple:
-        """The packed state: theta, P, design, phi(k-1), r(k-1), k."""
+        """The packed state: theta, P, design, phi(k-1), r(k-1), k and, per
+        loop, the regressors still to come that hold a substituted output."""
         s, d = self.s, self.d
         return (
             StateField("theta", (s, d)),
@@ -314,6 +328,7 @@ class STRPolicy:
             StateField("phi", (s, d)),
             StateField("r_prev", (s,)),
             StateField("k", (), integer=True),
+            StateField("substituted", (s,)),
         )
 
     def design(self, theta):
@@ -390,14 +405,20 @@ class STRPolicy:
         phi = np.zeros((*batch, s, d))
         if self.offset:
             phi[..., -1] = 1.0
-        return STRState(theta, P, design, phi, np.zeros((*batch, s)), 0)
+        zeros = np.zeros
+        return STRState(
+            theta, P, design, phi, zeros((*batch, s)), 0, zeros((*batch, s))
+        )
 
     def advance(self, state: STRState, y, y_d):
         """One sample: correct, redesign, u(k) from y(k) and r(k) = y_d,k+1.
 
-        A loop whose y_i(k) is not finite (a lost sample) is not corrected
-        at this step, and its one-step prediction phi_i(k-1)' theta_i(k-1)
-        stands in for y_i(k) in the law and the regressor.
+        A loop whose y_i(k) is not finite (a lost sample) follows
+        :mod:`dualadapt.control.lost_samples`: its one-step prediction
+        phi_i(k-1)' theta_i(k-1) (at k = 0 the zero history's y_i(-1))
+        stands in for y_i(k) in the law and the regressor, and the loop is
+        not corrected at k nor at the n_a steps after it, whose phi_i(j-1)
+        still holds the prediction.
 
         Parameters
         ----------
@@ -428,19 +449,25 @@ class STRPolicy:
             state.phi,
             None,
         )
+        lost = is_lost(y[..., None])  # per loop: loop i's sample is y_i(k)
         if state.k == 0:
             check_initial_covariance(P, "STRController")
-            y = np.where(np.isfinite(y), y, 0.0)
+            y_hat = -phi[..., 0]  # no prediction yet: y_i(-1) of the zero history
+            y = substitute_lost(y[..., None], lost, y_hat[..., None])[..., 0]
         else:
-            good = np.isfinite(y)
-            y_hat = np.sum(phi * theta, axis=-1)
-            y = np.where(good, y, y_hat)
+            y_hat = np.sum(phi * theta, axis=-1)  # phi_i(k-1)' theta_i(k-1)
+            y = substitute_lost(y[..., None], lost, y_hat[..., None])[..., 0]
+            # no correction pairs y_i(k) with a predicted y_i in phi_i(k-1)
+            good = correction_allowed(state.substituted, lost)
             new_theta, new_P, eps = rls_forgetting(theta, P, phi, y, self.lam)
             theta = np.where(good[..., None], new_theta, theta)
             P = np.where(good[..., None, None], new_P, P)
             innovation = np.where(good, eps, np.nan)
             new_design, defined = self.design(theta)
             design = np.where(defined[..., None], new_design, design)
+        substituted = state.substituted
+        if lost.any() or np.any(substituted):
+            substituted = regressor_holds_substitute(substituted, lost, self.n_a)
         n_a = self.n_a
         y_prev, u_prev = -phi[..., 0], phi[..., n_a]
         u = str_law(design, y, y_prev, u_prev, r, state.r_prev)
@@ -449,7 +476,7 @@ class STRPolicy:
         trace = np.trace(P, axis1=-2, axis2=-1).sum(axis=-1)
         return (
             u,
-            STRState(theta, P, design, new_phi, r, state.k + 1),
+            STRState(theta, P, design, new_phi, r, state.k + 1, substituted),
             Diagnostics(trace, innovation),
         )
 
@@ -570,11 +597,16 @@ class STRController(PolicyIOSystem):
 
     n_a = 2 needs a plant that is really of second order: on a first-order
     plant the model has a common factor of A and B, D -> 0, and the guard
-    holds the design. A lost sample (non-finite y_i) skips loop i's
-    correction and uses its one-step prediction for y_i. State
-    ``[theta (s x d), P (s x d x d), design (s x 6), phi (s x d), r_prev (s),
-    k]``; start from :meth:`initial_state` (a zero state has P = 0 and is
-    refused). python-control ``params`` at simulation time: ``u_max``.
+    holds the design. A lost sample (non-finite y_i) follows
+    :mod:`dualadapt.control.lost_samples` loop by loop: loop i's one-step
+    prediction phi_i(k-1)' theta_i(k-1) stands in for y_i(k) in the law
+    and in phi_i(k), and loop i is not corrected at k nor at the n_a steps
+    after it, whose phi_i(j-1) still holds the prediction (``substituted``
+    counts them down); a skipped step keeps theta_i and P_i as they were.
+    State ``[theta (s x d), P (s x d x d), design (s x 6), phi (s x d),
+    r_prev (s), k, substituted (s)]``; start from :meth:`initial_state` (a
+    zero state has P = 0 and is refused). python-control ``params`` at
+    simulation time: ``u_max``.
 
     lambda = 0.95 was chosen on the benchmark suite with tuning seeds the
     reported studies do not use (docs/baselines.md,
@@ -592,7 +624,7 @@ class STRController(PolicyIOSystem):
     >>> from dualadapt.control.baselines.self_tuning import STRController
     >>> ctrl = STRController(2, u_max=4.0)
     >>> ctrl.input_labels, ctrl.output_labels, ctrl.nstates
-    (['y[0]', 'y[1]', 'r[0]', 'r[1]'], ['u[0]', 'u[1]'], 45)
+    (['y[0]', 'y[1]', 'r[0]', 'r[1]'], ['u[0]', 'u[1]'], 47)
     """
 
     def __init__(
