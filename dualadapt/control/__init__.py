@@ -3,6 +3,8 @@
 - :mod:`.idc`: Theorem 1, (11)-(13), and the linearised law; one solve.
 - :mod:`.strategies`: the estimators as strategies that give the law its terms.
 - :mod:`.policy`: the policy protocol, its I/O-system wrapper, the input bound.
+- :mod:`.lost_samples`: the one rule for a lost y_k that every learning
+  controller follows.
 - :mod:`.dual`: :class:`DualIDCController` and its batched policy.
 - :mod:`.baselines`: comparison controllers, one module per family.
 - :mod:`.online`: :class:`OnlineController`, the live loop.
@@ -32,6 +34,12 @@ from .idc import (
     solve_law,
     ut_control_law,
     ut_law_terms,
+)
+from .lost_samples import (
+    correction_allowed,
+    is_lost,
+    regressor_holds_substitute,
+    substitute_lost,
 )
 from .online import OnlineController
 from .policy import (
@@ -70,7 +78,11 @@ __all__ = [
     "StepResult",
     "UnscentedEstimator",
     "bound_input",
+    "correction_allowed",
     "draw_per_trial",
+    "is_lost",
+    "regressor_holds_substitute",
+    "substitute_lost",
     "idc_solve",
     "linearised_control_law",
     "linearised_law_terms",

@@ -504,9 +504,9 @@ class PredictiveUKF(UnscentedKalmanFilter):
         x : ndarray, shape (dim_x,)
         z : ndarray, shape (dim_z,)
         sigmas_f : ndarray, shape (2 dim_x + 1, dim_x)
-            Sigma points, the central one first (as :attr:`sigmas_f`).
+            Sigma points, the central one first (as ``sigmas_f``).
         sigmas_h : ndarray, shape (2 dim_x + 1, dim_z)
-            Their images (as :attr:`sigmas_h`).
+            Their images (as ``sigmas_h``).
 
         Returns
         -------

@@ -16,7 +16,13 @@ from .nominal import NominalModel
 from .plants import AffinePlant, affine_plant, paper_f, paper_G, paper_plant
 from .sampled import IntegrationError, SampledSystem, sampled_system
 from .signals import filtered_square_wave, paper_reference
-from .stepping import BatchPlant, PlantSignals, batch_plant, plant_signals
+from .stepping import (
+    BatchPlant,
+    PlantSignals,
+    batch_plant,
+    output_noise_system,
+    plant_signals,
+)
 
 __all__ = [
     "AffinePlant",
@@ -26,6 +32,7 @@ __all__ = [
     "PlantSignals",
     "SampledSystem",
     "batch_plant",
+    "output_noise_system",
     "plant_signals",
     "rbf_approximator",
     "sampled_system",

@@ -371,7 +371,7 @@ def closed_loop(
     controller's ``valid`` input if it has one. The noise drives the plant's
     own ``e[i]`` inputs where it has them; for a plant without them it is
     output noise, y_k = h(x_k) + e_k with e_0 = 0, added by a third
-    subsystem (:func:`~dualadapt.model.stepping.output_noise_system`), so
+    subsystem (:func:`~dualadapt.model.output_noise_system`), so
     the loop reproduces :func:`run_closed_loop`'s noisy trial either way.
 
     Parameters
