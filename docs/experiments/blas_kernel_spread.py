@@ -7,7 +7,7 @@ default kernels and once per core type named, with ``OPENBLAS_CORETYPE``
 set in that child process alone, and reports per row how far each trial's
 cost and the row's median, mean and variance move against the default
 run. The tolerances of tests/test_cli.py::test_table1_numbers_are_pinned
-come from this measurement (docs/reproduction.md, "Numbers that depend on
+come from this measurement (docs/reproduction.md, "Which numbers depend on
 the machine").
 
 Only core types that the CPU can run are meaningful: an AVX-512 kernel
