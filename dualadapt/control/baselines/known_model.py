@@ -1,7 +1,10 @@
 """The known-model controller: the IDC law (11) with the plant's true f and G.
 
-No weight uncertainty (N_GG = 0, kappa_Gf = 0): the lower bound on the
-cost C that any adaptive controller of the same structure can reach.
+No weight uncertainty (N_GG = 0, kappa_Gf = 0): a reference, the same
+one-step-ahead law an adaptive controller of this structure approximates,
+with the true f and G in place of the estimates. It is not a lower bound on
+the cost C: its input penalty Q2 leaves a steady tracking offset, which a
+controller with integral action (MFAC, for one) does not have and can beat.
 """
 
 from __future__ import annotations
@@ -163,7 +166,7 @@ class KnownModelPolicy:
 
 
 class KnownModelController(PolicyIOSystem):
-    """The IDC law with the plant's true f and G (lower bound on C).
+    """The IDC law with the plant's true f and G (a reference, not a bound on C).
 
     Parameters
     ----------

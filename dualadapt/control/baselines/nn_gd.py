@@ -393,16 +393,13 @@ class NNGDCEController(PolicyIOSystem):
     Defaults eta = 1, mu = 1: the projection algorithm's usual a = 1 (for
     one output, on the linearised model, the a-posteriori error is then
     the a-priori one times mu / (mu + ||H||^2)), and c = 1, of the order
-    of ||H||_F^2 at z_0. On the
-    paper scenario (u_max = 4, 100 trials from ``SeedSequence(0)``) the
-    median / mean C with eta, mu = (0.5, 1), (1, 0.01), (1, 1), (1.5, 1):
-    94.6 / 100.1, 87.4 / 98.5, 83.0 / 90.7, 86.8 / 96.1: near the UKF's
-    HCE row (71.9 / 126.7), as a certainty-equivalence law on a model
-    without its uncertainty should be. Noise-free, the CE law can also
-    turn itself off: with G~ near 0 the input is small, the prediction
-    is exact and the weights stop moving (seen for a whole 500-sample
-    plateau in one of four noise-free trials on a first-order plant), the
-    failure that dual control's probing addresses.
+    of ||H||_F^2 at z_0; they scored best of the grid of docs/baselines.md
+    (``docs/experiments/tune_baselines.py``). As a certainty-equivalence
+    law on a model without its uncertainty, expect costs of the order of
+    the UKF's HCE row rather than its dual one (docs/baselines.md has the
+    measured costs). Noise-free, the CE law can also turn itself off: with
+    G~ near 0 the input is small, the prediction is exact and the weights
+    stop moving, the failure that dual control's probing addresses.
 
     Inputs ``y[i]`` (y_k) and ``r[i]`` (y_d,k+1), outputs ``u[i]``, as for
     :class:`DualIDCController`. The state is ``[z_hat (N), x (s (n + p)),

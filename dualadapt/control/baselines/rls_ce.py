@@ -335,14 +335,12 @@ class RLSCEController(PolicyIOSystem):
     the Kalman filter's step without a measurement: theta kept, P grown by
     Q_theta.
 
-    The defaults were chosen on the paper scenario (u_max = 4, 200 trials
-    from ``SeedSequence(1)``, common random numbers). Median / mean C with
-    P0 = I and Q_theta = 0, 1e-4 I, 1e-2 I, 1e-1 I: 21.2 / 72.6,
-    13.8 / 47.3, 10.9 / 11.5, 9.8 / 10.2; with P0 = 100 I (a vague prior):
-    24.5 / 86.4, 14.6 / 68.6, 13.9 / 61.7, 13.3 / 42.2, since early
-    estimates from few samples are wild and the CE law trusts them. The
-    UKF controller on the same trials: HCE 71.9 / 126.7, cautious
-    15.3 / 17.8, dual 10.1 / 12.4.
+    The defaults were chosen on the paper scenario (seed 1, not the seed 0
+    of the reported tables), before the tuning script of docs/baselines.md
+    existed: a random walk Q_theta lets the local ARX model follow the
+    operating point of a nonlinear plant, and a vague prior (large P0)
+    hurts, since early estimates from few samples are wild and the CE law
+    trusts them. The costs of the default row are in docs/benchmarks.md.
 
     Examples
     --------
