@@ -92,10 +92,10 @@ print(digest.hexdigest())
 """
 
 
-def bits(tree: Path) -> str:
-    """Digest of the 50-trial Table I costs computed by ``tree``."""
+def _child(code: str, tree: Path) -> str:
+    """What ``code`` prints, run in a fresh process on ``tree``."""
     res = subprocess.run(
-        [sys.executable, "-c", BITS_CHILD, str(tree)],
+        [sys.executable, "-c", code, str(tree)],
         check=True,
         capture_output=True,
         text=True,
@@ -103,15 +103,14 @@ def bits(tree: Path) -> str:
     return res.stdout.strip()
 
 
+def bits(tree: Path) -> str:
+    """Digest of the 50-trial Table I costs computed by ``tree``."""
+    return _child(BITS_CHILD, tree)
+
+
 def measure(tree: Path) -> dict:
     """One fresh process timing the hot paths of ``tree``."""
-    res = subprocess.run(
-        [sys.executable, "-c", CHILD, str(tree)],
-        check=True,
-        capture_output=True,
-        text=True,
-    )
-    return json.loads(res.stdout)
+    return json.loads(_child(CHILD, tree))
 
 
 def main(argv=None) -> None:
