@@ -63,7 +63,7 @@ def _writable_dir(path: Path) -> str | None:
 
 
 def _scheduler(text: str) -> str:
-    from .study.montecarlo import SCHEDULER_SCHEMES
+    from .study.executors import SCHEDULER_SCHEMES
 
     if text == "local-dask" or text.startswith(SCHEDULER_SCHEMES):
         return text
@@ -211,7 +211,9 @@ def _controller_list(text, parser) -> list[str] | None:
 def _run(args, parser, scenario, names, files) -> int:
     """Run a study, write its files, print its table; errors exit 2 early."""
     from .study import montecarlo
-    from .study.registry import NotApplicable
+    from .study.checkpoints import ResumeMismatch
+    from .study.datafiles import write_files
+    from .study.registry import NotApplicable, build_controller
 
     why = _writable_dir(args.out)
     if why:
@@ -219,7 +221,7 @@ def _run(args, parser, scenario, names, files) -> int:
     try:  # a row that cannot apply is refused before any trial
         names = montecarlo.default_controllers(scenario) if names is None else names
         for name in names:
-            montecarlo.build_controller(name, scenario)
+            build_controller(name, scenario)
     except NotApplicable as exc:
         parser.error(f"argument --controllers: {exc}")
 
@@ -247,7 +249,7 @@ def _run(args, parser, scenario, names, files) -> int:
             progress=progress,
             chunk=args.chunk,
         )
-    except montecarlo.ResumeMismatch as exc:  # raised before any trial runs
+    except ResumeMismatch as exc:  # raised before any trial runs
         if bar is not None:
             bar.close()
         parser.error(f"argument --resume: {exc}")
@@ -258,7 +260,7 @@ def _run(args, parser, scenario, names, files) -> int:
     from .report import plot_cost_distribution
 
     texts = files(result)
-    result.files.update(montecarlo.write_files(args.out, texts))
+    result.files.update(write_files(args.out, texts))
     fig = plot_cost_distribution(result.costs)
     fig.savefig(args.out / "costs.png", dpi=120)  # constrained layout: already fits
     markdown = next(name for name in texts if name.endswith(".md"))

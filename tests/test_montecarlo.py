@@ -292,10 +292,10 @@ def test_a_programming_error_fails_the_run_with_its_traceback(monkeypatch):
 
 
 def test_default_jobs_without_sched_getaffinity(monkeypatch):
-    monkeypatch.delattr(mc.montecarlo.os, "sched_getaffinity", raising=False)
-    monkeypatch.delattr(mc.montecarlo.os, "process_cpu_count", raising=False)
-    monkeypatch.setattr(mc.montecarlo.os, "cpu_count", lambda: 3)
-    assert mc.montecarlo.default_jobs() == 3
+    monkeypatch.delattr(mc.executors.os, "sched_getaffinity", raising=False)
+    monkeypatch.delattr(mc.executors.os, "process_cpu_count", raising=False)
+    monkeypatch.setattr(mc.executors.os, "cpu_count", lambda: 3)
+    assert mc.executors.default_jobs() == 3
 
 
 def test_trial_streams_do_not_advance_the_seed():

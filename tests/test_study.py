@@ -101,7 +101,7 @@ def test_run_study_equals_single_runs_and_returns_a_table():
     table = res.table()
     assert list(table["controller"]) == ["UKF-Dual", "RLS-CE", "Known-model"]
     np.testing.assert_allclose(table["median"][1], np.median(res.costs["RLS-CE"]))
-    md = res.to_markdown()
+    md = da.report.study_md(res)
     assert "# Study 'tanh'" in md and "Source: a test, 2026." in md
     assert "| UKF-Dual | RLS-CE |" in md
 

@@ -18,13 +18,14 @@ from pathlib import Path
 
 import dualadapt as da
 from dualadapt.problems import PROBLEMS
+from dualadapt.report.tables import short_number
 from dualadapt.study import montecarlo
 from dualadapt.study.statistics import paired_comparison
 
 
 def problem_table(result, reference: str = "UKF-Dual") -> str:
     """One problem's rows, with the paired comparison against ``reference``."""
-    n = montecarlo.short_number
+    n = short_number
     lines = [
         "| Controller | Median | Mean | Variance | Median 95% CI | Diverged "
         f"| C < {reference} in | Wilcoxon p |",

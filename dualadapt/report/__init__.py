@@ -11,7 +11,15 @@ from .plots import (
     plot_suite,
     plot_uncertainty,
 )
-from .tables import report_files, study_files, table1_csv, table1_md
+from .tables import (
+    pairs_markdown,
+    report_files,
+    short_number,
+    study_files,
+    study_md,
+    table1_csv,
+    table1_md,
+)
 
 __all__ = [
     "plot_controls",
@@ -19,8 +27,11 @@ __all__ = [
     "plot_figure2",
     "plot_suite",
     "plot_uncertainty",
+    "pairs_markdown",
     "report_files",
+    "short_number",
     "study_files",
+    "study_md",
     "table1_csv",
     "table1_md",
 ]

@@ -1,22 +1,74 @@
 """Tables of a Monte Carlo study: CSV and Markdown, the paper's numbers beside ours.
 
 Nothing here runs a simulation: every function renders a
-:class:`dualadapt.study.montecarlo.StudyResult`.
+:class:`dualadapt.study.montecarlo.StudyResult`, and the caller writes the
+text (``dualadapt.study.datafiles.write_files``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..study.montecarlo import (
-    StudyResult,
-    _fmt,
-    pairs_markdown,
-    short_number,
-)
+from ..study.datafiles import float_text
+from ..study.montecarlo import StudyResult
 from ..study.scenario import PAPER_TABLE1
 
-__all__ = ["report_files", "study_files", "table1_csv", "table1_md"]
+__all__ = [
+    "pairs_markdown",
+    "report_files",
+    "short_number",
+    "study_files",
+    "study_md",
+    "table1_csv",
+    "table1_md",
+]
+
+
+def short_number(x: float) -> str:
+    """A table entry: 4 significant digits, ``1.3e4`` style from 1000, ``-`` if NaN.
+
+    Parameters
+    ----------
+    x : float
+
+    Returns
+    -------
+    str
+    """
+    if not np.isfinite(x):
+        return "-"
+    if abs(x) >= 1e3:
+        m, e = f"{x:.2e}".split("e")
+        return f"{float(m):.2g}e{int(e)}"
+    return f"{x:.4g}"
+
+
+def pairs_markdown(pairs: list) -> list[str]:
+    """The paired comparisons as Markdown lines (empty when there are none).
+
+    Parameters
+    ----------
+    pairs : list of dict
+        As in the ``pairs`` of :class:`dualadapt.StudyResult`.
+
+    Returns
+    -------
+    list of str
+    """
+    if not pairs:
+        return []
+    out = [
+        "",
+        "## Paired comparisons (same noise and z_0 in each trial)",
+        "",
+        "| A | B | trials with C_A < C_B | Wilcoxon p (two-sided) |",
+        "|---|---|---|---|",
+    ]
+    for p in pairs:
+        out.append(
+            f"| {p['a']} | {p['b']} | {100 * p['better']:.1f}% | {p['p_value']:.2g} |"
+        )
+    return out
 
 
 def table1_csv(result: StudyResult) -> str:
@@ -36,21 +88,12 @@ def table1_csv(result: StudyResult) -> str:
         controller in the order of ``result.summary``; floats as their
         ``repr``. Ends in a newline.
     """
-    keys = [
-        "controller",
-        "trials",
-        "median",
-        "mean",
-        "variance",
-        "median_ci_low",
-        "median_ci_high",
-        "diverged",
-    ]
+    keys = StudyResult.COLUMNS
     lines = [",".join(keys)]
     for row in result.summary:
         lines.append(
             ",".join(
-                str(row[k]) if isinstance(row[k], (str, int)) else _fmt(row[k])
+                str(row[k]) if isinstance(row[k], (str, int)) else float_text(row[k])
                 for k in keys
             )
         )
@@ -99,6 +142,46 @@ def table1_md(result: StudyResult) -> str:
     return "\n".join(out) + "\n"
 
 
+def study_md(result: StudyResult) -> str:
+    """``results.md`` of a study: the problem, the table and the paired tests.
+
+    Parameters
+    ----------
+    result : StudyResult
+        The study: its ``config`` names the problem, its source and the
+        settings, its ``summary`` gives one row per controller, and its
+        ``pairs``, if any, a second table of paired comparisons.
+
+    Returns
+    -------
+    str
+        Markdown, ending in a newline.
+    """
+    cfg, problem = result.config, result.config["scenario"]["problem"]
+    out = [
+        f"# Study '{problem['name']}': accumulated cost C",
+        "",
+        f"Source: {problem['source']}.",
+        "",
+        f"{cfg['trials']} trials per controller, seed {cfg['seed']}, "
+        f"{cfg['scenario']['n_steps']} samples of dt = {cfg['scenario']['dt']}, "
+        f"noise variance {cfg['scenario']['noise_var']}, input bound "
+        f"{cfg['scenario']['u_max']}. C = sum_k ||y_d,k - y_k||^2; statistics "
+        "over the trials that did not diverge.",
+        "",
+        "| Controller | Median | Mean | Variance | Median 95% CI | Diverged |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in result.summary:
+        out.append(
+            f"| {row['controller']} | {short_number(row['median'])} "
+            f"| {short_number(row['mean'])} | {short_number(row['variance'])} "
+            f"| [{short_number(row['median_ci_low'])}, "
+            f"{short_number(row['median_ci_high'])}] | {row['diverged']} |"
+        )
+    return "\n".join(out + pairs_markdown(result.pairs)) + "\n"
+
+
 def report_files(result: StudyResult) -> dict:
     """The report's text files for ``result``: ``table1.csv``, ``table1.md``.
 
@@ -110,7 +193,7 @@ def report_files(result: StudyResult) -> dict:
     Returns
     -------
     dict of str to str
-        File name -> content, for ``dualadapt.study.montecarlo.write_results``.
+        File name -> content, for ``dualadapt.study.datafiles.write_files``.
     """
     return {"table1.csv": table1_csv(result), "table1.md": table1_md(result)}
 
@@ -125,6 +208,6 @@ def study_files(result: StudyResult) -> dict:
     Returns
     -------
     dict of str to str
-        File name -> content, for ``dualadapt.study.montecarlo.write_files``.
+        File name -> content, for ``dualadapt.study.datafiles.write_files``.
     """
-    return {"summary.csv": table1_csv(result), "results.md": result.to_markdown()}
+    return {"summary.csv": table1_csv(result), "results.md": study_md(result)}

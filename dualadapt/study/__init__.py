@@ -3,7 +3,10 @@
 - :mod:`.scenario`: the experiment as data; :data:`PAPER` and the paper's Table I.
 - :mod:`.simulate`: native closed-loop runs of one or many trials.
 - :mod:`.registry`: controllers by name, built for a scenario.
-- :mod:`.montecarlo`: seeds, executors, checkpoints, the study's data files.
+- :mod:`.montecarlo`: seeds, units of work, the run and its result.
+- :mod:`.executors`: this process, a process pool or a Dask cluster.
+- :mod:`.checkpoints`: the finished units of a run, for ``resume``.
+- :mod:`.datafiles`: the study's data, ``costs.csv`` and ``config.json``.
 - :mod:`.statistics`: summaries and paired comparisons.
 """
 

@@ -1,31 +1,30 @@
-"""Monte Carlo studies (Table I among them): seeds, parallel execution, checkpoints.
+"""Monte Carlo studies (Table I among them): seeds, units of work, the run.
 
 Work is split into fixed *units*: one controller and one chunk of
 consecutive trials. A unit's result depends only on its controller, its
 trial indices and the root seed, never on which worker ran it or how many
 there were, so ``--jobs 1``, ``--jobs 2`` and a Dask cluster give the same
-costs to the last bit. Each finished unit is written atomically to
-``DIR/chunks/``; a restarted run with ``resume=True`` skips those. The
-study writes its data (``costs.csv``, ``config.json``);
+costs to the last bit. The run hands the units to an executor
+(:mod:`.executors`), stores each finished one (:mod:`.checkpoints`; a
+restarted run with ``resume=True`` skips those) and writes the study's data,
+``costs.csv`` and ``config.json`` (:mod:`.datafiles`);
 :mod:`dualadapt.report` renders tables and plots from the result.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 import platform
-import tempfile
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from .._validation import check_positive_int, parameter_error
+from .checkpoints import Checkpoints, ResumeMismatch, fingerprint
+from .datafiles import costs_csv, write_files, write_results
+from .executors import check_scheduler, default_jobs, make_executor
 from .problem import Problem
 from .registry import CONTROLLERS, NotApplicable, build_controller, controller_names
 from .scenario import PAPER, PAPER_TABLE1, Scenario
@@ -34,20 +33,20 @@ from .statistics import paired_comparison, summarise
 
 __all__ = [
     "CHUNK",
-    "StudyResult",
-    "default_controllers",
-    "pairs_markdown",
-    "run_study",
-    "short_number",
     "PAIRS",
-    "ResumeMismatch",
+    "StudyResult",
     "Table1Result",
-    "check_scheduler",
-    "costs_csv",
-    "default_jobs",
+    "default_controllers",
+    "run_study",
     "run_table1",
     "run_unit",
     "trial_seed",
+    # their homes are .checkpoints, .datafiles and .executors; importable
+    # from here as before
+    "ResumeMismatch",
+    "check_scheduler",
+    "costs_csv",
+    "default_jobs",
     "write_files",
     "write_results",
 ]
@@ -157,16 +156,13 @@ def _run_unit_packed(args):
     return run_unit(*args)
 
 
-def _init_worker():
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1)  # one BLAS thread per worker process
-
-
 # -- the run --------------------------------------------------------------
 @dataclass
 class StudyResult:
     """Outcome of :func:`run_study` (and :func:`run_table1`).
+
+    Data only: :mod:`dualadapt.report` renders it (``table1_md``,
+    ``study_md``, the plots).
 
     Attributes
     ----------
@@ -219,87 +215,9 @@ class StudyResult:
             key: np.array([row[key] for row in self.summary]) for key in self.COLUMNS
         }
 
-    def to_markdown(self) -> str:
-        """``results.md``: the problem, the table and the paired tests.
-
-        Returns
-        -------
-        str
-        """
-        cfg, problem = self.config, self.config["scenario"]["problem"]
-        out = [
-            f"# Study '{problem['name']}': accumulated cost C",
-            "",
-            f"Source: {problem['source']}.",
-            "",
-            f"{cfg['trials']} trials per controller, seed {cfg['seed']}, "
-            f"{cfg['scenario']['n_steps']} samples of dt = {cfg['scenario']['dt']}, "
-            f"noise variance {cfg['scenario']['noise_var']}, input bound "
-            f"{cfg['scenario']['u_max']}. C = sum_k ||y_d,k - y_k||^2; statistics "
-            "over the trials that did not diverge.",
-            "",
-            "| Controller | Median | Mean | Variance | Median 95% CI | Diverged |",
-            "|---|---|---|---|---|---|",
-        ]
-        for row in self.summary:
-            out.append(
-                f"| {row['controller']} | {short_number(row['median'])} "
-                f"| {short_number(row['mean'])} | {short_number(row['variance'])} "
-                f"| [{short_number(row['median_ci_low'])}, "
-                f"{short_number(row['median_ci_high'])}] | {row['diverged']} |"
-            )
-        return "\n".join(out + pairs_markdown(self.pairs)) + "\n"
-
 
 #: The name :func:`run_table1` gave its result before studies were general.
 Table1Result = StudyResult
-
-
-def short_number(x: float) -> str:
-    """A table entry: 4 significant digits, ``1.3e4`` style from 1000, ``-`` if NaN.
-
-    Parameters
-    ----------
-    x : float
-
-    Returns
-    -------
-    str
-    """
-    if not np.isfinite(x):
-        return "-"
-    if abs(x) >= 1e3:
-        m, e = f"{x:.2e}".split("e")
-        return f"{float(m):.2g}e{int(e)}"
-    return f"{x:.4g}"
-
-
-def pairs_markdown(pairs: list) -> list[str]:
-    """The paired comparisons as Markdown lines (empty when there are none).
-
-    Parameters
-    ----------
-    pairs : list of dict
-        As in :attr:`StudyResult.pairs`.
-
-    Returns
-    -------
-    list of str
-    """
-    if not pairs:
-        return []
-    out = [
-        "",
-        "## Paired comparisons (same noise and z_0 in each trial)",
-        "",
-        "| A | B | trials with C_A < C_B | Wilcoxon p (two-sided) |",
-        "|---|---|---|---|",
-    ]
-    for p in pairs:
-        out.append(
-            f"| {p['a']} | {p['b']} | {100 * p['better']:.1f}% | {p['p_value']:.2g} |"
-        )
-    return out
 
 
 def _versions() -> dict:
@@ -319,165 +237,12 @@ def _versions() -> dict:
     }
 
 
-def _atomic_write(path: Path, data) -> None:
-    """Write ``data`` (bytes, or an iterable of str pieces) to ``path``
-    atomically, with the user's umask."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # mkstemp creates the file 0600
-        with os.fdopen(fd, "wb") as fh:
-            if isinstance(data, bytes):
-                fh.write(data)
-            else:  # streamed piece by piece
-                for piece in data:
-                    fh.write(piece.encode())
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _unit_path(chunk_dir: Path, name: str, index: int) -> Path:
-    return chunk_dir / f"{name}__{index:05d}.json"
-
-
 def _units(controllers, trials, chunk):
     return [
         (name, i, list(range(start, min(start + chunk, trials))))
         for name in controllers
         for i, start in enumerate(range(0, trials, chunk))
     ]
-
-
-#: Address schemes of a remote Dask scheduler.
-SCHEDULER_SCHEMES = ("tcp://", "tls://", "ucx://", "inproc://", "ws://", "wss://")
-
-
-def check_scheduler(scheduler: str | None) -> str | None:
-    """``scheduler`` if it is None, ``"local-dask"`` or a Dask address.
-
-    Parameters
-    ----------
-    scheduler : str or None
-
-    Returns
-    -------
-    str or None
-
-    Raises
-    ------
-    ValueError
-        Naming the accepted forms.
-    """
-    if scheduler is None or scheduler == "local-dask":
-        return scheduler
-    if isinstance(scheduler, str) and scheduler.startswith(SCHEDULER_SCHEMES):
-        return scheduler
-    raise parameter_error(
-        "scheduler",
-        "run_table1",
-        "be 'local-dask' or a Dask scheduler address such as tcp://host:8786",
-        scheduler,
-    )
-
-
-def default_jobs() -> int:
-    """The CPUs this process may use (affinity where the OS reports it)."""
-    if hasattr(os, "process_cpu_count"):  # Python >= 3.13
-        return os.process_cpu_count() or 1
-    if hasattr(os, "sched_getaffinity"):  # Linux
-        return len(os.sched_getaffinity(0))
-    return os.cpu_count() or 1  # macOS, Windows
-
-
-class ResumeMismatch(ValueError):
-    """``resume=True`` with results in ``out`` from another configuration."""
-
-
-def _differences(old: dict, new: dict, prefix="") -> list[str]:
-    out = []
-    for key in sorted(set(old) | set(new)):
-        a, b = old.get(key), new.get(key)
-        if isinstance(a, dict) and isinstance(b, dict):
-            out += _differences(a, b, f"{prefix}{key}.")
-        elif a != b:
-            out.append(f"{prefix}{key} ({a!r} there, {b!r} now)")
-    return out
-
-
-def _executor(scheduler: str | None, jobs: int):
-    """An object whose ``map(fn, items)`` yields ``(index, result)`` as
-    units finish (so each is checkpointed at once), with ``shutdown()``."""
-    if scheduler is None:
-        if jobs == 1:
-            return _SerialMap()
-        import multiprocessing as mp
-
-        ctx = mp.get_context(
-            "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-        )
-        return _PoolMap(
-            ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_worker)
-        )
-    try:
-        from dask.distributed import Client, LocalCluster
-    except ImportError as exc:  # pragma: no cover - depends on the install
-        raise RuntimeError(
-            "The 'scheduler' parameter needs dask.distributed: "
-            "pip install 'dualadapt[dask]'"
-        ) from exc
-    if scheduler == "local-dask":
-        cluster = LocalCluster(
-            n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None
-        )
-        return _DaskMap(Client(cluster), cluster)
-    return _DaskMap(Client(scheduler), None)
-
-
-class _SerialMap:
-    def map(self, fn, items):
-        for i, item in enumerate(items):
-            yield i, fn(item)
-
-    def shutdown(self):
-        pass
-
-
-class _PoolMap:
-    def __init__(self, pool):
-        self.pool = pool
-
-    def map(self, fn, items):
-        futures = {self.pool.submit(fn, item): i for i, item in enumerate(items)}
-        for fut in as_completed(futures):
-            yield futures[fut], fut.result()
-
-    def shutdown(self):
-        self.pool.shutdown(cancel_futures=True)
-
-
-class _DaskMap:
-    def __init__(self, client, cluster):
-        self.client, self.cluster = client, cluster
-
-    def map(self, fn, items):
-        from dask.distributed import as_completed
-
-        items = list(items)
-        futures = self.client.map(fn, items, pure=False)
-        index = {f.key: i for i, f in enumerate(futures)}
-        for fut in as_completed(futures):
-            yield index[fut.key], fut.result()
-
-    def shutdown(self):
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
 
 
 def run_table1(
@@ -605,42 +370,16 @@ def _run_study(
         "chunk": chunk,
         "scenario": scenario.to_dict(),
     }
-    plain = json.loads(json.dumps(config))  # as it reads back from disk
-    fingerprint = hashlib.sha256(
-        json.dumps(config, sort_keys=True).encode()
-    ).hexdigest()
-    config["fingerprint"] = fingerprint
+    # the chunks of a resumed run are checked against the configuration
+    # before it gains its fingerprint and the versions
+    checkpoints = None if out is None else Checkpoints(out, config, resume=resume)
+    config["fingerprint"] = fingerprint(config)
     config["versions"] = _versions()
 
     units = _units(controllers, trials, chunk)
     results: dict[tuple[str, int], tuple[np.ndarray, np.ndarray]] = {}
-    chunk_dir = None
-    if out is not None:
-        out = Path(out)
-        chunk_dir = out / "chunks"
-        chunk_dir.mkdir(parents=True, exist_ok=True)
-        stamp, stamp_config = chunk_dir / "fingerprint", chunk_dir / "config.json"
-        if resume and stamp.exists() and stamp.read_text() != fingerprint:
-            old = json.loads(stamp_config.read_text()) if stamp_config.exists() else {}
-            differ = _differences(old, plain) or ["an unknown setting"]
-            raise ResumeMismatch(
-                f"The 'resume' parameter of run_table1 needs the results in {out} "
-                f"to come from the same configuration; they differ in "
-                f"{', '.join(differ)} (use another out directory, or drop --resume)."
-            )
-        if not resume:
-            for old in chunk_dir.glob("*__*.json"):
-                old.unlink()
-        _atomic_write(stamp, fingerprint.encode())
-        _atomic_write(stamp_config, json.dumps(plain, sort_keys=True).encode())
-        for name, index, _ in units:
-            path = _unit_path(chunk_dir, name, index)
-            if resume and path.exists():
-                data = json.loads(path.read_text())
-                results[name, index] = (
-                    np.array(data["cost"], float),
-                    np.array(data["diverged"], bool),
-                )
+    if checkpoints is not None:
+        results.update(checkpoints.finished(units))
 
     todo = [u for u in units if (u[0], u[1]) not in results]
     total = len(controllers) * trials
@@ -653,15 +392,8 @@ def _run_study(
         name, index, unit_trials = unit
         cost, diverged = res
         results[name, index] = (cost, diverged)
-        if chunk_dir is not None:
-            payload = {
-                "trials": unit_trials,
-                "cost": [float(c) for c in cost],
-                "diverged": diverged.tolist(),
-            }
-            _atomic_write(
-                _unit_path(chunk_dir, name, index), json.dumps(payload).encode()
-            )
+        if checkpoints is not None:
+            checkpoints.save(name, index, unit_trials, cost, diverged)
         done += len(unit_trials)
         if progress:
             progress(done, total)
@@ -672,7 +404,7 @@ def _run_study(
         todo, key=lambda u: (not u[0].startswith("UKF"), u[0].startswith("Known"))
     )
     args = [(name, scenario, int(seed), unit_trials) for name, _, unit_trials in order]
-    executor = _executor(scheduler, jobs) if todo else _SerialMap()
+    executor = make_executor(scheduler, jobs) if todo else make_executor(None, 1)
     try:
         for i, res in executor.map(_run_unit_packed, args):
             record(order[i], res)
@@ -732,8 +464,9 @@ def run_study(
     out : path, optional
         Directory for the checkpoint chunks and the study's data,
         ``costs.csv`` and ``config.json`` (:func:`dualadapt.report.report_files`
-        renders ``table1.csv`` and ``table1.md``). Without it nothing is
-        written.
+        renders ``table1.csv`` and ``table1.md``, and
+        :func:`dualadapt.report.study_files` ``summary.csv`` and
+        ``results.md``). Without it nothing is written.
     resume : bool
         Reuse the chunks a previous run with the same configuration left
         in ``out``.
@@ -765,91 +498,3 @@ def run_study(
         chunk=chunk,
         _owner="run_study",
     )
-
-
-# -- files ----------------------------------------------------------------
-def _fmt(x: float) -> str:
-    return repr(float(x))
-
-
-def costs_csv_pieces(result: StudyResult, chunk: int = CHUNK):
-    """``costs.csv`` piece by piece: the header, then ``chunk`` rows at a time.
-
-    Parameters
-    ----------
-    result : StudyResult
-    chunk : int
-        Rows per piece.
-
-    Yields
-    ------
-    str
-    """
-    seed = result.config["seed"]
-    yield "controller,trial,seed,cost,diverged\n"
-    for name, cost in result.costs.items():
-        diverged = result.diverged[name]
-        for start in range(0, cost.size, chunk):
-            part = slice(start, start + chunk)
-            rows = zip(cost[part], diverged[part], strict=True)
-            yield "".join(
-                f"{name},{t},{seed},{_fmt(c)},{int(d)}\n"
-                for t, (c, d) in enumerate(rows, start=start)
-            )
-
-
-def costs_csv(result: StudyResult) -> str:
-    """``controller,trial,seed,cost,diverged``, one row per trial.
-
-    Parameters
-    ----------
-    result : StudyResult
-
-    Returns
-    -------
-    str
-    """
-    return "".join(costs_csv_pieces(result))
-
-
-def write_files(out, files: dict) -> dict:
-    """Write text files atomically, with the user's umask.
-
-    Parameters
-    ----------
-    out : path
-        Directory (created if needed).
-    files : dict of str to str
-        File name -> content.
-
-    Returns
-    -------
-    dict of str to Path
-    """
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {}
-    for name, text in files.items():
-        _atomic_write(out / name, text.encode())
-        paths[name] = out / name
-    return paths
-
-
-def write_results(result: StudyResult, out) -> dict:
-    """Write the study's data, ``costs.csv`` and ``config.json``, to ``out``.
-
-    Parameters
-    ----------
-    result : StudyResult
-    out : path
-        Directory (created if needed).
-
-    Returns
-    -------
-    dict of str to Path
-    """
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    _atomic_write(out / "costs.csv", costs_csv_pieces(result))  # streamed
-    config = json.dumps(result.config, indent=2, sort_keys=True) + "\n"
-    return {"costs.csv": out / "costs.csv", **write_files(out, {"config.json": config})}
