@@ -17,9 +17,10 @@ something false. Every controller of the package follows the same rule:
    y_{k+1} against the old x_{k-1} (the earlier behaviour) fits the model
    to a transition the plant never made.
 
-:func:`~dualadapt.control.regressor_holds_substitute` carries the count of regressors still to
-come that hold a substitute; a correction at step k is allowed where y_k is
-finite and the count after step k-1 is zero (:func:`~dualadapt.control.correction_allowed`).
+:func:`~dualadapt.control.regressor_holds_substitute` carries the count of
+regressors still to come that hold a substitute; a correction at step k is
+allowed where y_k is finite and the count after step k-1 is zero
+(:func:`~dualadapt.control.correction_allowed`).
 The rule costs information (n + 1 corrections per lost sample) but never
 bias: with a noise-free plant and a correct prior, a run with lost samples
 keeps its estimate exactly where the loss-free run has it.
