@@ -97,7 +97,12 @@ def test_run_study_equals_single_runs_and_returns_a_table():
             alone = da.run_closed_loop(
                 sc.plant(), ctrl, sc.reference(), noise, rng=draw_seq
             )
-            assert res.costs[name][t] == pytest.approx(float(alone.cost), rel=1e-12)
+            # the same trial: a batch of 4 and a single run may round apart
+            # by BLAS kernel (the batched products; 2.2e-10 for UKF-Dual
+            # under Sandybridge's, 0 under Haswell's); another trial's
+            # noise or z_0 would differ by tens of percent
+            rel = 1e-6 if name == "UKF-Dual" else 1e-10
+            assert res.costs[name][t] == pytest.approx(float(alone.cost), rel=rel)
     table = res.table()
     assert list(table["controller"]) == ["UKF-Dual", "RLS-CE", "Known-model"]
     np.testing.assert_allclose(table["median"][1], np.median(res.costs["RLS-CE"]))
