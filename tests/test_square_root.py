@@ -133,7 +133,10 @@ def test_at_cond_1e15_a_linear_correction_is_exact(rng):
         assert np.isfinite(S_s).all() and not info.skipped
         np.testing.assert_allclose(S_s @ S_s.T, exact, rtol=0, atol=1e-12 * scale)
         np.testing.assert_allclose(S_s @ S_s.T, P_u, rtol=0, atol=1e-12 * scale)
-        np.testing.assert_allclose(z_s, z + K @ (y - H @ z), rtol=0, atol=1e-9)
+        # z to the rounding that cond(P) = 1e15 allows: 2e-9 apart under
+        # OpenBLAS's Sandybridge kernels (0 under Haswell's) at R = 1e-8 I;
+        # a wrong gain is off by 1e-2 and more
+        np.testing.assert_allclose(z_s, z + K @ (y - H @ z), rtol=0, atol=1e-7)
 
 
 def quadratic_case():
