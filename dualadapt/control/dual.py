@@ -13,7 +13,6 @@ sigma points of (z_{k+1|k}, P_{k+1|k}), and u_k by (11) with y_d,k+1.
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import NamedTuple
@@ -25,6 +24,7 @@ from .._validation import (
     check_covariance,
     check_diagonal,
     check_matrix,
+    check_nonnegative_real,
     parameter_error,
     short_form,
 )
@@ -660,12 +660,7 @@ class DualIDCController(PolicyIOSystem):
             preset.P0 * np.eye(N) if P0 is None else P0, N, "P0", owner
         )
         u_max = check_input_bound(u_max, owner)
-        if isinstance(z0_bound, bool) or not isinstance(z0_bound, numbers.Real):
-            raise parameter_error(
-                "z0_bound", owner, "be a real number >= 0", z0_bound, TypeError
-            )
-        if not np.isfinite(z0_bound) or z0_bound < 0:
-            raise parameter_error("z0_bound", owner, "be a real number >= 0", z0_bound)
+        z0_bound = check_nonnegative_real(z0_bound, "z0_bound", owner)
         z0_center = float(check_matrix(z0_center, (), "z0_center", owner))
         weights = UTWeights.create(N, alpha, beta, kappa, owner)
         nominal = None

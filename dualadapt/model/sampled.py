@@ -50,12 +50,6 @@ def _check_method(method, owner):
     )
 
 
-def _check_tolerance(value, name, owner):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise parameter_error(name, owner, "be a real number > 0", value, TypeError)
-    return check_positive_real(value, name, owner)
-
-
 def _stacked_tolerances(method, rtol, atol, batch):
     """The tolerances that hold each of ``batch`` stacked trials to (rtol, atol).
 
@@ -364,6 +358,6 @@ def sampled_system(
     if isinstance(sys, ct.LTI):
         return ct.sample_system(sys, dt, "zoh", name=name)
     method = _check_method(method, owner)
-    rtol = _check_tolerance(rtol, "rtol", owner)
-    atol = _check_tolerance(atol, "atol", owner)
+    rtol = check_positive_real(rtol, "rtol", owner)
+    atol = check_positive_real(atol, "atol", owner)
     return SampledSystem(sys, dt, method, rtol, atol, name=name, params=params)
