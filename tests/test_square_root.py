@@ -74,7 +74,7 @@ def test_a_closed_loop_run_tracks_the_ukf_and_stays_definite():
     # one trial of a chaotic loop: the two agree closely early on ...
     np.testing.assert_allclose(srukf.y[:, :20], ukf.y[:, :20], rtol=0, atol=1e-6)
     # ... and the factor kept P positive definite throughout
-    S = srukf.final_state.P
+    S = srukf.final_state.S  # the field is named for what it holds
     assert np.all(np.diag(S) > 0) and np.allclose(S, np.tril(S))
     assert srukf.final_state.counts[2] == 0  # never repaired
     assert da.build_controller("SRUKF-Dual", sc).core.estimator.name == "srukf"
@@ -179,10 +179,10 @@ def test_a_failed_factor_is_counted_where_the_ukf_counts_a_repair(seed, fails):
     S = 3.0 * np.eye(65)
     x, u, y = np.array([0.3, -0.2]), np.array([0.5, -0.4]), np.array([0.35, -0.25])
     y_d = np.array([0.4, -0.4])
-    start = sr.initial_state(z0=z)._replace(P=S, k=1, x_prev=x, u_prev=u)
+    start = sr.initial_state(z0=z)._replace(S=S, k=1, x_prev=x, u_prev=u)
     _, after, _ = sr.advance(start, y, y_d)
     np.testing.assert_array_equal(after.counts, [0, int(fails), 0])
-    assert np.isfinite(after.P).all() and np.all(np.diag(after.P) > 0)
+    assert np.isfinite(after.S).all() and np.all(np.diag(after.S) > 0)
     start = ukf.initial_state(z0=z)._replace(P=S @ S.T, k=1, x_prev=x, u_prev=u)
     _, after, _ = ukf.advance(start, y, y_d)
     np.testing.assert_array_equal(after.counts, [0, 0, int(fails)])

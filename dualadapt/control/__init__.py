@@ -23,7 +23,13 @@ from .baselines import (
     STRController,
     rls_ce_law,
 )
-from .dual import DualIDCController, IDCCore, IDCState, StepResult
+from .dual import (
+    DualIDCController,
+    IDCCore,
+    IDCState,
+    SquareRootIDCState,
+    StepResult,
+)
 from .idc import (
     MODES,
     LawTerms,
@@ -74,6 +80,7 @@ __all__ = [
     "RLSCEController",
     "RLSCEPolicy",
     "RLSState",
+    "SquareRootIDCState",
     "StateField",
     "StepResult",
     "UnscentedEstimator",

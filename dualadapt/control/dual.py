@@ -46,7 +46,13 @@ from .policy import (
 )
 from .strategies import ESTIMATORS, predicted_output
 
-__all__ = ["DualIDCController", "IDCCore", "IDCState", "StepResult"]
+__all__ = [
+    "DualIDCController",
+    "IDCCore",
+    "IDCState",
+    "SquareRootIDCState",
+    "StepResult",
+]
 
 _KEEP = object()  # with_params: a setting left as it is
 
@@ -124,6 +130,33 @@ class IDCState(NamedTuple):
     evaluation: tuple | None = None
 
 
+class SquareRootIDCState(NamedTuple):
+    """:class:`IDCState` of the square-root UKF: ``S`` in place of ``P``.
+
+    Attributes
+    ----------
+    z : ndarray, shape (..., N)
+        z_{k|k-1}.
+    S : ndarray, shape (..., N, N)
+        Lower-triangular factor of P_{k|k-1} = S S' (the filter never forms P).
+    x_prev, u_prev, k, counts, substituted, evaluation
+        As in :class:`IDCState`.
+    """
+
+    z: np.ndarray
+    S: np.ndarray
+    x_prev: np.ndarray
+    u_prev: np.ndarray
+    k: int
+    counts: np.ndarray
+    substituted: np.ndarray
+    evaluation: tuple | None = None
+
+
+#: The state type by what the estimator keeps: the covariance P or its factor S.
+_STATE_TYPES = {"P": IDCState, "S": SquareRootIDCState}
+
+
 @dataclass(frozen=True, eq=False)
 class IDCCore:
     """One step of the IDC controller: estimator + law, batched (a policy).
@@ -155,7 +188,6 @@ class IDCCore:
     u_max: float | None = None
     z0_center: float = 0.0
 
-    state_type = IDCState
     #: python-control ``params`` that may change at simulation time.
     param_names = ("mode", "Q3", "u_max")
 
@@ -165,13 +197,19 @@ class IDCCore:
         return self.layout.s
 
     @property
+    def state_type(self) -> type:
+        """:class:`IDCState`, or :class:`SquareRootIDCState` for an estimator
+        that keeps the factor S of P (its second field is named for it)."""
+        return _STATE_TYPES[self.estimator.covariance_label]
+
+    @property
     def state_fields(self) -> tuple:
         """The packed state: z_hat, P, x, u_prev, k, the three counters and
         the regressors still to come that hold a substituted output."""
         N, s, dx = self.layout.n_weights, self.layout.s, self.layout.regressor.dim
         return (
             StateField("z", (N,), label="z_hat"),
-            StateField("P", (N, N), label=self.estimator.covariance_label),
+            StateField(self.estimator.covariance_label, (N, N)),  # P or S
             StateField("x_prev", (dx,), label="x"),
             StateField("u_prev", (s,)),
             StateField("k", (), integer=True),
@@ -360,7 +398,7 @@ class IDCCore:
             self.z0_center,
         )
 
-    def initial_state(self, batch: tuple = (), rng=None, z0=None) -> IDCState:
+    def initial_state(self, batch: tuple = (), rng=None, z0=None):
         """State at k = 0: z_0 (drawn from ``rng`` unless given), P_0, zero history.
 
         Parameters
@@ -374,7 +412,7 @@ class IDCCore:
 
         Returns
         -------
-        IDCState
+        IDCState or SquareRootIDCState (:attr:`state_type`)
         """
         N, owner = self.layout.n_weights, "DualIDCController.initial_state"
         z0 = initial_weights(z0, batch, rng, N, self.z0_bound, owner, self.z0_center)
@@ -383,7 +421,7 @@ class IDCCore:
         P0 = self.estimator.initial_covariance(self.P0)  # P_0, or its factor
         P = np.broadcast_to(P0, (*batch, *P0.shape)).copy()
         zeros = np.zeros
-        return IDCState(
+        return self.state_type(
             z0,
             P,
             zeros((*batch, dx)),
@@ -398,7 +436,7 @@ class IDCCore:
 
         Parameters
         ----------
-        state : IDCState
+        state : IDCState or SquareRootIDCState
             The state at step k (its P must be positive definite at k = 0).
         y : ndarray, shape (..., s)
             Measurement y_k; NaN or inf marks a lost sample.
@@ -408,16 +446,15 @@ class IDCCore:
         Returns
         -------
         u : ndarray, shape (..., s)
-        state : IDCState
+        state : IDCState or SquareRootIDCState
         diagnostics : Diagnostics
         """
+        P = state[1]  # P, or its factor S (SquareRootIDCState.S)
         if state.k == 0:
-            check_initial_covariance(
-                self.estimator.covariance(state.P), "DualIDCController"
-            )
+            check_initial_covariance(self.estimator.covariance(P), "DualIDCController")
         res = self.step(
             state.z,
-            state.P,
+            P,
             state.x_prev,
             state.u_prev,
             y,
@@ -440,7 +477,7 @@ class IDCCore:
             if skipped is not None:
                 counts[..., 1] += skipped
             counts[..., 2] += res.repaired
-        new = IDCState(
+        new = self.state_type(
             res.z,
             res.P,
             res.x,
