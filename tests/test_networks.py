@@ -150,8 +150,12 @@ def test_spread_evaluation_of_upper_triangular_rows(rng):
     U = np.triu(rng.normal(size=(4, N, N)))
     F, G = layout.evaluate_spread(z, U, x, scale=0.01)
     F2, G2 = layout.evaluate_spread(z, U, x, scale=0.01, upper=True)
-    np.testing.assert_array_equal(F2, F)
-    np.testing.assert_array_equal(G2, G)
+    # the same sums over fewer rows: equal bits under most BLAS kernels, one
+    # ulp apart in ~1% of the elements under OpenBLAS's Nehalem kernels
+    # (products of another shape block differently)
+    eps = np.finfo(float).eps
+    np.testing.assert_allclose(F2, F, rtol=0, atol=4 * eps * np.abs(F).max())
+    np.testing.assert_allclose(G2, G, rtol=0, atol=4 * eps * np.abs(G).max())
     Zp = z[:, None, :] + 0.01 * U
     Fp, _ = layout.evaluate(Zp, x[:, None, :])
     np.testing.assert_allclose(F2[:, 1 : N + 1], Fp, rtol=1e-12, atol=1e-14)
