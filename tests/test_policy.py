@@ -280,3 +280,50 @@ def test_a_user_policy_that_keeps_its_output_in_its_state():
     x, inp = np.zeros(2), np.array([0.25, 1.0])
     ctrl.outfcn(0.0, x, inp, {})[:] = 99.0
     np.testing.assert_array_equal(ctrl.updfcn(0.0, x, inp, {}), [1.0, 0.375])
+
+
+def test_params_declares_the_run_time_parameters_with_their_built_values():
+    ctrl = da.DualIDCController(2, 1, 0, mode="hce", u_max=4.0)
+    assert list(ctrl.params) == ["mode", "Q3", "u_max"]
+    assert [p.value for p in (ctrl.params["mode"], ctrl.params["u_max"])] == [
+        "hce",
+        4.0,
+    ]
+    np.testing.assert_array_equal(ctrl.params["Q3"].value, -np.eye(2))
+    assert repr(ctrl.params["mode"]) == "built('hce')"
+    assert list(da.RLSCEController(2, u_max=2.0).params) == ["u_max"]
+    assert da.RLSCEController(2, u_max=2.0).params["u_max"].value == 2.0
+
+
+def test_two_controllers_in_one_loop_keep_their_own_settings():
+    """python-control merges every subsystem's declared params into the loop's
+    and hands them to each: one controller's defaults must not set the other's."""
+    sc = SHORT
+    T, U, _ = _loop_inputs(sc, 3)
+    a = da.DualIDCController(2, 1, 0, mode="hce", u_max=0.3, name="a")
+    b = da.DualIDCController(2, 1, 0, mode="dual", u_max=4.0, name="b")
+    pairs = [(da.paper_plant(name="pa"), a), (da.paper_plant(name="pb"), b)]
+
+    def wired(pairs):
+        conns, inplist, outlist = [], [], []
+        for plant, ctrl in pairs:
+            P, C = plant.name, ctrl.name
+            for i in range(2):
+                conns.append([f"{C}.y[{i}]", f"{P}.y[{i}]"])
+                conns.append([f"{P}.u[{i}]", f"{C}.u[{i}]"])
+            inplist += [f"{C}.r[0]", f"{C}.r[1]", f"{P}.e[0]", f"{P}.e[1]"]
+            outlist += [f"{C}.u[0]", f"{C}.u[1]"]
+        systems = [s for pair in pairs for s in pair]
+        return ct.interconnect(
+            systems, connections=conns, inplist=inplist, outlist=outlist
+        )
+
+    z = {c.name: c.initial_state(rng=1) for c in (a, b)}
+    x0 = np.concatenate([np.zeros(2), z["a"], np.zeros(2), z["b"]])
+    both = ct.input_output_response(wired(pairs), T, np.vstack([U, U]), x0)
+    for k, (plant, ctrl) in enumerate(pairs):
+        x0_alone = np.concatenate([np.zeros(2), z[ctrl.name]])
+        alone = ct.input_output_response(wired([(plant, ctrl)]), T, U, x0_alone)
+        np.testing.assert_array_equal(both.outputs[2 * k : 2 * k + 2], alone.outputs)
+    assert np.abs(both.outputs[:2]).max() <= 0.3  # a kept its own bound
+    assert np.abs(both.outputs[2:]).max() > 0.3  # and b its own

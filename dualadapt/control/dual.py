@@ -197,6 +197,17 @@ class IDCCore:
         return self.layout.s
 
     @property
+    def param_defaults(self) -> dict:
+        """The built settings of the python-control ``params``: ``mode`` the
+        one whose Q3 this core has (None for another Q3), ``Q3``, ``u_max``."""
+        Q1, Q3 = np.diag(self.q1), np.diag(self.q3)
+        mode = next(
+            (m for m in MODES if np.array_equal(q3_for_mode(m, Q1, "IDCCore"), Q3)),
+            None,
+        )
+        return {"mode": mode, "Q3": Q3, "u_max": self.u_max}
+
+    @property
     def state_type(self) -> type:
         """:class:`IDCState`, or :class:`SquareRootIDCState` for an estimator
         that keeps the factor S of P (its second field is named for it)."""

@@ -33,10 +33,16 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import control as ct
 import numpy as np
 
-from .._validation import check_positive_real, dimension_error, parameter_error
+from .._validation import (
+    check_positive_real,
+    dimension_error,
+    parameter_error,
+    short_form,
+)
 from ..estimation.covariance import is_positive_definite
 
 __all__ = [
+    "BuiltValue",
     "Diagnostics",
     "Policy",
     "PolicyIOSystem",
@@ -45,6 +51,7 @@ __all__ = [
     "check_initial_covariance",
     "draw_per_trial",
     "initial_weights",
+    "param_defaults",
     "with_input_bound",
 ]
 
@@ -436,7 +443,11 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
     The policy's ``param_names`` may be set at simulation time through
     python-control's ``params`` (``ct.input_output_response(...,
     params={"mode": "hce"})``); as everywhere in python-control they reach
-    every subsystem that reads them.
+    every subsystem that reads them. ``params`` declares them, as
+    python-control's systems do, each with its built value as a
+    :class:`BuiltValue` (python-control hands every subsystem of an
+    interconnection the union of all declared defaults: a plain default of
+    one controller would set another's).
     """
 
     def __init_subclass__(cls, **kwargs):
@@ -487,6 +498,7 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
         inputs = self._signal_names(inputs, default_inputs, "inputs")
         outputs = self._signal_names(outputs, [f"u[{i}]" for i in range(s)], "outputs")
         states = [label for f in policy.state_fields for label in f.names()]
+        self._param_defaults = param_defaults(policy)
         super().__init__(
             self._update,
             self._output,
@@ -495,6 +507,7 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
             states=states,
             dt=dt,
             name=name,
+            params=self._param_defaults,  # python-control's declared defaults
         )
 
     def _signal_names(self, given, default, what):
@@ -591,7 +604,14 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
         """The policy with python-control's run-time ``params`` applied, and
         the key of those params (None: not memoisable)."""
         names = self._policy.param_names
-        given = {k: v for k, v in (params or {}).items() if k in names}
+        # python-control hands every subsystem the declared defaults (ours and
+        # any other subsystem's) merged with what was given: a default keeps
+        # the built setting, a given value changes it
+        given = {
+            k: v
+            for k, v in (params or {}).items()
+            if k in names and not isinstance(v, BuiltValue)
+        }
         if not given:
             return self._policy, ()
         key = _params_key(given)
@@ -681,6 +701,65 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
             f"dt = {self.dt}",
         ]
         return "\n".join(lines)
+
+
+class BuiltValue:
+    """A declared ``params`` default: the value the controller was built with.
+
+    python-control merges every subsystem's declared defaults into an
+    interconnection's ``params`` and hands the union to each subsystem, so a
+    plain default of one controller (``u_max = 4``) would reach another one
+    in the same ``ct.interconnect`` as if it were given. A :class:`BuiltValue`
+    from any controller means "keep your own setting" to every controller of
+    the package; a plain value given at simulation time changes it.
+
+    Parameters
+    ----------
+    value : object
+        The built setting (shown, not applied).
+
+    Examples
+    --------
+    >>> import dualadapt as da
+    >>> da.DualIDCController(2, 1, 0, u_max=4.0).params["u_max"]
+    built(4)
+    """
+
+    __slots__ = ("value",)
+
+    def __init__(self, value):
+        self.value = value
+
+    def __repr__(self) -> str:
+        v = self.value
+        shown = repr(v) if v is None or isinstance(v, str) else short_form(v)
+        return f"built({shown})"
+
+
+def param_defaults(policy) -> dict:
+    """The run-time parameters of ``policy`` with their defaults, for ``params``.
+
+    python-control's systems declare their parameters in ``sys.params``, a
+    dict of default values; ``ct.input_output_response(..., params=...)``
+    overrides them. Each default is a :class:`BuiltValue` of the built
+    setting: the policy's own ``param_defaults`` (a dict: the IDC core's
+    ``mode`` is the one its Q3 belongs to, its ``Q3`` the diagonal matrix)
+    or, failing that, its attributes of the names in ``param_names``
+    (``u_max``).
+
+    Parameters
+    ----------
+    policy : Policy
+
+    Returns
+    -------
+    dict
+        One :class:`BuiltValue` per name in ``policy.param_names``, in order.
+    """
+    own = getattr(policy, "param_defaults", None)
+    if own is None:
+        own = {name: getattr(policy, name) for name in policy.param_names}
+    return {name: BuiltValue(own[name]) for name in policy.param_names}
 
 
 def _constructor_doc(cls) -> str:
