@@ -249,7 +249,7 @@ def test_tracks_the_paper_plant():
     )
     assert np.all(np.isfinite(rls.cost))
     assert 2.0 < np.median(rls.cost) < 20.0
-    assert np.all(known.cost < rls.cost)  # the lower bound holds trial by trial
+    assert np.all(known.cost < rls.cost)  # the true model beats RLS-CE trial by trial here
     # after the first second the model has been learnt: small error
     late = sc.dt * np.arange(sc.n_steps) >= 1.0
     err = rls.y[..., late] - rls.y_d[..., late]
