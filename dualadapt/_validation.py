@@ -25,9 +25,11 @@ __all__ = [
     "check_positive_real",
     "check_real",
     "check_unit_interval",
+    "check_vector",
     "describe",
     "dimension_error",
     "parameter_error",
+    "scaled_identity",
     "short_form",
 ]
 
@@ -218,8 +220,130 @@ def check_unit_interval(value, name: str, owner: str) -> float:
     )
 
 
-def check_matrix(value, shape: tuple[int, ...], name: str, owner: str) -> np.ndarray:
+#: What a real scalar c that stands for c I must be, by the sign a matrix
+#: check asks of the diagonal: (the message's expectation, the test).
+_SCALAR_RULES = {
+    "any": ("be a finite real number", np.isfinite),
+    "positive": ("be a real number > 0", lambda v: np.isfinite(v) and v > 0),
+    "nonnegative": ("be a real number >= 0", lambda v: np.isfinite(v) and v >= 0),
+    "nonpositive": ("be a real number <= 0", lambda v: np.isfinite(v) and v <= 0),
+}
+
+
+def _real_scalar(value):
+    """``value`` as a Python or numpy real number, or None if it is not one."""
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        return None
+    return value
+
+
+def scaled_identity(
+    value, size: int, name: str, owner: str, *, sign: str = "any"
+) -> np.ndarray | None:
+    """``c * I`` of shape (size, size) if ``value`` is a real scalar c, else None.
+
+    The one place where a scalar stands for a scaled identity: the matrix
+    checks below call it, so every square matrix parameter of the package
+    (Q1, Q2, Q3, R, Q_rho, P0, ...) takes ``c`` for ``c * np.eye(size)``.
+    ``bool`` is not taken for a number; a 0-d real array is.
+
+    Parameters
+    ----------
+    value : object
+        The parameter's value.
+    size : int
+        Rows and columns of the identity.
+    name, owner : str
+        Parameter and owner names used in the error message.
+    sign : {"any", "positive", "nonnegative", "nonpositive"}
+        What c must be: finite, > 0, >= 0 or <= 0 (c I is then diagonal
+        with that sign, positive definite or semidefinite).
+
+    Returns
+    -------
+    ndarray, shape (size, size), or None
+        None where ``value`` is not a real scalar (an array, a list, ...),
+        for the caller's matrix check.
+
+    Raises
+    ------
+    ValueError
+        "The 'R' parameter of X must be a real number > 0. Got -1.0
+        instead." for a scalar of the wrong sign, or not finite.
+
+    Examples
+    --------
+    >>> scaled_identity(0.5, 2, "R", "X")
+    array([[0.5, 0. ],
+           [0. , 0.5]])
+    >>> scaled_identity([[0.5]], 1, "R", "X") is None
+    True
+    """
+    c = _real_scalar(value)
+    if c is None:
+        return None
+    expectation, accept = _SCALAR_RULES[sign]
+    c = check_real(c, name, owner, expectation, accept)
+    return np.diag(np.full(size, c))  # +0 off the diagonal, whatever the sign
+
+
+def check_vector(value, size: int, name: str, owner: str) -> np.ndarray:
+    """Return ``value`` as a float64 array of shape (size,); a scalar if size is 1.
+
+    The check of a sample (a measurement y_k, a reference, an input): a
+    real scalar is taken for the one element when ``size == 1`` and only
+    then, so a SISO loop may pass plain numbers. Entries are not checked
+    for finiteness (NaN may mark a lost sample); the caller does that
+    where it must.
+
+    Parameters
+    ----------
+    value : array_like, shape (size,), or a real scalar when size == 1
+    size : int
+    name, owner : str
+        Parameter and owner names used in the error message.
+
+    Returns
+    -------
+    ndarray, shape (size,)
+
+    Raises
+    ------
+    ct.ControlDimension
+        "Incompatible dimensions of the 'y' parameter of ...; expected (2,)
+        but found ()" for a scalar with size > 1 or any other shape.
+    ct.ControlArgument
+        If ``value`` is not numeric.
+    """
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise parameter_error(
+            name, owner, f"be a real array of shape {(size,)}", value, kind=TypeError
+        ) from None
+    if v.ndim == 0 and size == 1:
+        v = v.reshape(1)
+    if v.shape != (size,):
+        raise dimension_error(name, owner, (size,), v.shape)
+    return v
+
+
+def check_matrix(
+    value, shape: tuple[int, ...], name: str, owner: str, *, identity: bool = False
+) -> np.ndarray:
     """Return ``value`` as a finite float64 array of exactly ``shape``.
+
+    Parameters
+    ----------
+    value : array_like
+    shape : tuple of int
+    name, owner : str
+        Parameter and owner names used in the error message.
+    identity : bool
+        Take a real scalar c for c I (:func:`scaled_identity`); ``shape``
+        must then be square.
 
     Raises
     ------
@@ -228,6 +352,10 @@ def check_matrix(value, shape: tuple[int, ...], name: str, owner: str) -> np.nda
         but found (3, 3)" for a wrong shape, or a message for non-finite
         entries.
     """
+    if identity:
+        eye = scaled_identity(value, shape[0], name, owner)
+        if eye is not None:
+            return eye
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -248,8 +376,9 @@ def check_diagonal(
 
     Parameters
     ----------
-    value : array_like, shape (size, size)
-        The matrix to check.
+    value : array_like, shape (size, size), or float
+        The matrix to check; a real scalar c stands for c I
+        (:func:`scaled_identity`, which checks its sign).
     size : int
         Expected number of rows and columns.
     name, owner : str
@@ -257,6 +386,9 @@ def check_diagonal(
     sign : {"positive", "nonpositive", "any"}
         Required sign of the diagonal elements.
     """
+    eye = scaled_identity(value, size, name, owner, sign=sign)
+    if eye is not None:
+        return eye
     arr = check_matrix(value, (size, size), name, owner)
     if np.any(arr - np.diag(np.diag(arr))):
         raise parameter_error(name, owner, "be a diagonal matrix", arr)
@@ -277,13 +409,19 @@ def check_covariance(
 
     Parameters
     ----------
-    value : array_like, shape (size, size)
+    value : array_like, shape (size, size), or float
+        A real scalar c stands for c I (:func:`scaled_identity`): c > 0, or
+        c >= 0 where semidefinite is enough.
     size : int
     name, owner : str
         Parameter and owner names used in the error message.
     definite : bool
         Require positive definite (else positive semidefinite).
     """
+    sign = "positive" if definite else "nonnegative"
+    eye = scaled_identity(value, size, name, owner, sign=sign)
+    if eye is not None:
+        return eye
     arr = check_matrix(value, (size, size), name, owner)
     scale = max(1.0, float(np.abs(arr).max()))
     if not np.allclose(arr, arr.T, rtol=0, atol=1e-12 * scale):

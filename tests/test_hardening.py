@@ -341,3 +341,127 @@ def test_io_system_caches_stay_bounded():
         state = ctrl.updfcn(0.0, state, inp, {})
     assert len(ctrl._steps) <= 8 and len(ctrl._states) <= 8
     assert ctrl.n_updates == 50
+
+
+# -- a number for a scaled identity (issue 21, item 5) -----------------------
+
+
+def _first_inputs(ctrl, steps=4):
+    oc = da.OnlineController(ctrl, rng=3)
+    y, us = np.zeros(ctrl.policy.s), []
+    for k in range(steps):
+        us.append(oc.step(y, np.full(ctrl.policy.s, 0.1 * (k + 1))))
+        y = y + 0.05 * us[-1]
+    return np.array(us)
+
+
+@pytest.mark.parametrize("estimator", ["ukf", "ekf", "srukf"])
+def test_a_number_is_a_scaled_identity_for_the_dual_controller(estimator):
+    small = {"hidden_f": 2, "hidden_g": 2, "estimator": estimator}
+    N = da.DualIDCController.n_weights_for(2, 1, 0, 2, 2)
+    numbers = da.DualIDCController(
+        2, 1, 0, Q1=2.0, Q2=0.05, Q3=-1.0, R=0.002, Q_rho=1e-6, P0=0.5, **small
+    )
+    matrices = da.DualIDCController(
+        2,
+        1,
+        0,
+        Q1=2.0 * np.eye(2),
+        Q2=0.05 * np.eye(2),
+        Q3=-1.0 * np.eye(2),
+        R=0.002 * np.eye(2),
+        Q_rho=1e-6 * np.eye(N),
+        P0=0.5 * np.eye(N),
+        **small,
+    )
+    assert np.abs(_first_inputs(numbers)).max() > 0
+    np.testing.assert_array_equal(_first_inputs(numbers), _first_inputs(matrices))
+    assert "Q1 = 2 I, Q2 = 0.05 I, Q3 = -1 I" in str(numbers)
+
+
+def test_a_number_is_a_scaled_identity_for_the_baselines():
+    pairs = [
+        (
+            da.RLSCEController(2, Q1=2.0, Q2=0.05, P0=3.0, Q_theta=0.0, R=0.01),
+            da.RLSCEController(
+                2,
+                Q1=2 * np.eye(2),
+                Q2=0.05 * np.eye(2),
+                P0=3 * np.eye(10),  # s d parameters, d = s n + s + 1 = 5
+                Q_theta=np.zeros((10, 10)),
+                R=0.01 * np.eye(2),
+            ),
+        ),
+        (
+            da.KnownModelController(da.paper_plant(), Q1=2.0, Q2=np.float32(0.05)),
+            da.KnownModelController(
+                da.paper_plant(), Q1=2 * np.eye(2), Q2=np.float32(0.05) * np.eye(2)
+            ),
+        ),
+        (da.STRController(2, P0=5), da.STRController(2, P0=5 * np.eye(3))),
+        (da.MFACController(2, Phi1=0.8), da.MFACController(2, Phi1=0.8 * np.eye(2))),
+    ]
+    for numbers, matrices in pairs:
+        np.testing.assert_array_equal(_first_inputs(numbers), _first_inputs(matrices))
+
+
+@pytest.mark.parametrize(
+    "changes,kind,message",
+    [
+        (
+            {"R": -1.0},
+            ValueError,
+            r"'R' parameter of DualIDCController must be a real number > 0. Got -1.0",
+        ),
+        (
+            {"P0": 0},
+            ValueError,
+            "'P0' parameter of DualIDCController must be a real number > 0. Got 0",
+        ),
+        (
+            {"Q_rho": -1e-8},
+            ValueError,
+            "'Q_rho' parameter of DualIDCController must be a real number >= 0",
+        ),
+        (
+            {"Q1": np.nan},
+            ValueError,
+            "'Q1' parameter of DualIDCController must be a real number > 0. Got nan",
+        ),
+        (
+            {"Q2": -0.01},
+            ValueError,
+            "'Q2' parameter of DualIDCController must be a real number > 0",
+        ),
+        (
+            {"Q3": 0.5},
+            ValueError,
+            "'Q3' parameter of DualIDCController must satisfy -Q1 <= Q3 <= 0",
+        ),
+        # a one-element array is no scalar, nor is a bool: the shape message stays
+        (
+            {"Q1": np.array([2.0])},
+            ValueError,
+            r"'Q1' parameter of DualIDCController; expected \(2, 2\) but found \(1,\)",
+        ),
+        (
+            {"R": True},
+            ValueError,
+            r"'R' parameter of DualIDCController; expected \(2, 2\) but found \(\)",
+        ),
+    ],
+)
+def test_a_bad_number_for_a_matrix_is_named(changes, kind, message):
+    with pytest.raises(kind, match=message):
+        da.DualIDCController(2, 1, 0, **changes)
+
+
+def test_a_negative_number_for_a_baselines_covariance_is_named():
+    with pytest.raises(
+        ValueError, match="'R' parameter of RLSCEController must be a real number > 0"
+    ):
+        da.RLSCEController(1, R=-0.5)
+    with pytest.raises(
+        ValueError, match="'P0' parameter of STRController must be a real number > 0"
+    ):
+        da.STRController(1, P0=-1.0)

@@ -55,6 +55,7 @@ from .policy import (
     StateField,
     bound_input,
     draw_per_trial,
+    replace_applied_input,
 )
 from .strategies import ESTIMATORS, ExtendedEstimator, UnscentedEstimator
 
@@ -89,6 +90,7 @@ __all__ = [
     "draw_per_trial",
     "is_lost",
     "regressor_holds_substitute",
+    "replace_applied_input",
     "substitute_lost",
     "idc_solve",
     "linearised_control_law",

@@ -568,13 +568,14 @@ class DualIDCController(PolicyIOSystem):
         state keeps S, P = S S', in place of P; labels ``S[i,j]``).
     mode : {"hce", "cautious", "dual"}
         Sets Q3 = -Q1, 0 or -0.7 Q1 unless ``Q3`` is given.
-    Q1, Q2, Q3 : array_like, shape (s, s), optional
-        Diagonal weighting matrices of (6); defaults Q1 = I, Q2 = 0.01 I.
-    R : array_like, shape (s, s), optional
+    Q1, Q2, Q3 : float or array_like, shape (s, s), optional
+        Diagonal weighting matrices of (6); defaults Q1 = I, Q2 = 0.01 I. A
+        real number c stands for c I, here and for R, Q_rho and P0.
+    R : float or array_like, shape (s, s), optional
         Output-noise covariance R_eps (default 0.0015 I).
-    Q_rho : array_like, shape (N, N), optional
+    Q_rho : float or array_like, shape (N, N), optional
         Weight process-noise covariance (default 1e-8 I).
-    P0 : array_like, shape (N, N), optional
+    P0 : float or array_like, shape (N, N), optional
         Initial weight covariance (default I).
     alpha, beta : float
         UT parameters.

@@ -5,6 +5,8 @@
     oc = da.OnlineController(ctrl, rng=0)
     for each sample k:
         u = oc.step(y_k, y_d_next)   # y_k measured now, y_d,k+1 the target
+        # or, where the actuator reports what it did over the last interval:
+        u = oc.step(y_k, y_d_next, u_applied=a_prev)   # a_prev = applied u_{k-1}
 
 :class:`OnlineController` runs the very ``advance`` of the controller's
 policy that the native simulation and the python-control I/O system run,
@@ -16,8 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import dimension_error, parameter_error
-from .policy import PolicyIOSystem, check_controller
+from .._validation import check_vector, parameter_error
+from .policy import PolicyIOSystem, check_controller, replace_applied_input
 
 __all__ = ["OnlineController"]
 
@@ -52,6 +54,14 @@ class OnlineController:
     >>> u = oc.step(None, np.array([0.08, -0.08]))  # a lost sample
     >>> oc.counts["n_lost"]
     1
+
+    A SISO loop takes plain numbers, and learns from what the actuator did:
+
+    >>> siso = da.OnlineController(da.RLSCEController(1), rng=0)
+    >>> u0 = siso.step(0.0, 0.5)
+    >>> u1 = siso.step(0.1, 0.5, u_applied=min(u0[0], 0.2))  # clipped at 0.2
+    >>> u1.shape
+    (1,)
     """
 
     def __init__(self, controller: PolicyIOSystem, *, z0=None, rng=None):
@@ -77,34 +87,77 @@ class OnlineController:
         self._diagnostics = None
 
     def _vector(self, value, name):
-        v = np.asarray(value, dtype=float)
-        if v.shape != (self._s,):
-            raise dimension_error(name, "OnlineController.step", (self._s,), v.shape)
-        return v
+        return check_vector(value, self._s, name, "OnlineController.step")
 
-    def step(self, y, r) -> np.ndarray:
+    def step(self, y, r, u_applied=None) -> np.ndarray:
         """u_k from the measurement y_k and the reference y_d,k+1.
 
         Parameters
         ----------
-        y : array_like, shape (s,) or None
+        y : array_like, shape (s,), float (s = 1) or None
             The measured y_k. None, NaN or inf: the sample was lost; the
             controller answers it by the package's rule
             (:mod:`dualadapt.control.lost_samples`: its prediction stands
             in for y_k, no correction learns from it).
-        r : array_like, shape (s,)
+        r : array_like, shape (s,), or float (s = 1)
             The reference one step ahead, y_d,k+1.
+        u_applied : array_like, shape (s,), float (s = 1) or None
+            The input the plant really got over the last interval, from
+            sample k - 1 to k: the applied u_{k-1}, the one that produced
+            y_k. None (default): the u_{k-1} this controller returned. At
+            k = 0 it is u_{-1}, what the plant had before the loop started
+            (the zero history's is 0).
 
         Returns
         -------
         ndarray, shape (s,)
             u_k, to apply until the next sample.
+
+        Raises
+        ------
+        ct.ControlDimension
+            For a y, r or u_applied of another shape; a plain number is a
+            sample only when s = 1.
+        ValueError
+            For a non-finite r or u_applied.
+        ct.ControlArgument
+            For a u_applied given to a controller that keeps no earlier
+            input (a user's policy with neither a ``u_prev`` state field
+            nor ``with_applied_input``).
+
+        Notes
+        -----
+        When to pass ``u_applied``: whenever the plant may not get what the
+        controller asked for, i.e. an actuator that saturates or rate-limits
+        outside the controller, a safety override, an operator in manual, a
+        quantised or delayed command. The estimator learns y_k from u_{k-1};
+        fed the commanded u where the actuator gave less, it explains the
+        smaller response by a smaller gain, so the estimate is biased and
+        the next commands grow to make up for it. With the applied input
+        it learns from what really happened (and the regressor x_k, MFAC's
+        increment and STR's law use it too), as when the controller's own
+        ``u_max`` does the clipping. When the bound is known and fixed,
+        ``u_max`` does the same without a read-back.
+
+        Why at step k, with y_k, and not in a separate call after
+        :meth:`step`: on hardware the read-back of what the actuator did
+        over the last interval arrives with the measurement, and both are
+        what step k learns from; one call per sample leaves no second call
+        to forget, to make twice, or to make in the wrong order, and the
+        input it names is the one that produced the y_k beside it.
         """
+        owner = "OnlineController.step"
         y = self._lost if y is None else self._vector(y, "y")
         r = self._vector(r, "r")
         if not np.isfinite(r).all():
-            raise parameter_error("r", "OnlineController.step", "be finite", r)
-        u, self._state, self._diagnostics = self._policy.advance(self._state, y, r)
+            raise parameter_error("r", owner, "be finite", r)
+        state = self._state
+        if u_applied is not None:
+            u_applied = self._vector(u_applied, "u_applied")
+            if not np.isfinite(u_applied).all():
+                raise parameter_error("u_applied", owner, "be finite", u_applied)
+            state = replace_applied_input(self._policy, state, u_applied, owner)
+        u, self._state, self._diagnostics = self._policy.advance(state, y, r)
         self._k += 1
         return u.copy()  # the state keeps u as u_{k-1}: hand out a copy
 

@@ -52,6 +52,7 @@ __all__ = [
     "draw_per_trial",
     "initial_weights",
     "param_defaults",
+    "replace_applied_input",
     "with_input_bound",
 ]
 
@@ -142,6 +143,16 @@ class Policy(Protocol):
     param_names : tuple of str
         Keys of python-control's ``params`` that :meth:`with_params`
         accepts at simulation time (may be empty).
+
+    Notes
+    -----
+    One optional method, outside the protocol so that a policy without it
+    still is one: ``with_applied_input(state, u) -> state``, the state at
+    step k with the input u_{k-1} replaced by the one the plant really got
+    (``OnlineController.step(y, r, u_applied=u)``). A policy without it
+    whose state has a field ``u_prev`` (the applied u_{k-1}, shape
+    (..., s)) has that field replaced; see
+    :func:`~dualadapt.control.replace_applied_input`.
     """
 
     s: int
@@ -258,6 +269,53 @@ def with_input_bound(policy, u_max, owner: str):
         A copy, ``u_max`` replaced.
     """
     return replace(policy, u_max=check_input_bound(u_max, owner))
+
+
+def replace_applied_input(policy, state, u, owner: str):
+    """``state`` with u_{k-1} replaced by the input the plant really got.
+
+    The one place that knows where a policy keeps its last input: the
+    policy's own ``with_applied_input(state, u)`` if it has one (MFAC moves
+    Delta u with it, STR writes it into phi, MRAC keeps none), else the
+    state's ``u_prev`` field, which every other controller of the package
+    has (the dual controller's :class:`~dualadapt.IDCState` among
+    them). The estimator then corrects with the applied input and the
+    regressor x_k holds it, as if the controller's own bound had clipped it.
+
+    Parameters
+    ----------
+    policy : Policy
+    state : state_type
+        The state at step k, before ``advance``.
+    u : ndarray, shape (..., s)
+        The applied u_{k-1}.
+    owner : str
+        The caller, for the message (``"OnlineController.step"``).
+
+    Returns
+    -------
+    state_type
+
+    Raises
+    ------
+    ct.ControlArgument
+        Naming ``u_applied`` where the policy keeps no earlier input it
+        could replace (no ``with_applied_input``, no ``u_prev`` field).
+    """
+    method = getattr(policy, "with_applied_input", None)
+    if method is not None:
+        return method(state, u)
+    if "u_prev" in getattr(state, "_fields", ()):
+        u = np.broadcast_to(np.asarray(u, dtype=float), np.shape(state.u_prev))
+        return state._replace(u_prev=u.copy())
+    raise parameter_error(
+        "u_applied",
+        owner,
+        f"be None for {type(policy).__name__}, whose state keeps no input "
+        "u_{k-1} to replace (no 'u_prev' field, no with_applied_input method)",
+        u,
+        TypeError,
+    )
 
 
 def draw_per_trial(rng, batch: tuple, draw: Callable) -> np.ndarray:

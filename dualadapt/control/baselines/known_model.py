@@ -172,8 +172,9 @@ class KnownModelController(PolicyIOSystem):
     ----------
     plant : AffinePlant
         The plant whose f and G the controller knows.
-    Q1, Q2 : array_like, shape (s, s), optional
-        Diagonal weights of (6); defaults Q1 = I, Q2 = 0.01 I.
+    Q1, Q2 : float or array_like, shape (s, s), optional
+        Diagonal weights of (6); defaults Q1 = I, Q2 = 0.01 I (a real
+        number c: c I).
     u_max : float, optional
         Actuator bound ``|u_i| <= u_max``.
     name : str, optional

@@ -26,7 +26,6 @@ also say which details could not be checked against the papers here.
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -304,6 +303,31 @@ class MFACPolicy:
         MFACPolicy
         """
         return with_input_bound(self, u_max, "MFACController")
+
+    def with_applied_input(self, state: MFACState, u) -> MFACState:
+        """The state with u(k-1) replaced by the input the plant really got.
+
+        Delta u(k-1) moves with it: the PJM learns Delta y(k) = Phi(k-1)
+        Delta u(k-1) from the increment that was applied, and the law's
+        u(k) = u(k-1) + ... starts from the applied input, so an input
+        held at a bound does not wind up.
+
+        Parameters
+        ----------
+        state : MFACState
+            The state at step k, before :meth:`advance`.
+        u : array_like, shape (..., s)
+            The applied u(k-1) (at k = 0, the input u(-1) the plant had
+            before the loop started; the zero history's is 0).
+
+        Returns
+        -------
+        MFACState
+        """
+        u = np.broadcast_to(np.asarray(u, dtype=float), state.u_prev.shape)
+        # u(k-1) - u(k-2) from the stored increment, exact where u is unchanged
+        du = state.du_prev + (u - state.u_prev)
+        return state._replace(u_prev=u.copy(), du_prev=du)
 
     def initial_state(self, batch: tuple = (), rng=None, z0=None) -> MFACState:
         """Phi_hat(1) and zero history (``rng`` is unused: nothing is drawn).
@@ -615,9 +639,7 @@ class MFACController(PolicyIOSystem):
     def _check_phi1(Phi1, s, b1, b2, alpha, owner) -> np.ndarray:
         if Phi1 is None:
             Phi1 = MFAC_PRESET["Phi1"]
-        if isinstance(Phi1, numbers.Real) and not isinstance(Phi1, bool):
-            Phi1 = float(Phi1) * np.eye(s)
-        Phi1 = check_matrix(Phi1, (s, s), "Phi1", owner)
+        Phi1 = check_matrix(Phi1, (s, s), "Phi1", owner, identity=True)
         diag = np.abs(np.diag(Phi1))
         off = np.abs(Phi1[~np.eye(s, dtype=bool)])
         if np.any(diag < b2) or np.any(diag > alpha * b2) or np.any(off > b1):

@@ -262,6 +262,28 @@ class MRACPolicy:
         """
         return with_input_bound(self, u_max, "MRACController")
 
+    def with_applied_input(self, state: MRACState, u) -> MRACState:
+        """The state unchanged: neither the rule nor the law uses u(k-1).
+
+        The gains adapt from the model-following error e(k), r and y alone,
+        and u(k) = theta1 r(k) - theta2 y(k) holds no earlier input, so what
+        the actuator really did has no place in the state; it is accepted
+        so that one live loop serves every controller.
+
+        Parameters
+        ----------
+        state : MRACState
+            The state at step k, before :meth:`advance`.
+        u : array_like, shape (..., s)
+            The applied u(k-1) (not used).
+
+        Returns
+        -------
+        MRACState
+            ``state`` itself.
+        """
+        return state
+
     def initial_state(self, batch: tuple = (), rng=None, z0=None) -> MRACState:
         """theta_0 (``z0`` if given) and zero signals, k = 0.
 

@@ -341,9 +341,9 @@ class NNGDCEController(PolicyIOSystem):
         Step size of the normalised gradient, 0 < eta < 2 (default 1).
     mu : float
         Normalisation constant mu > 0 (default 1).
-    Q1, Q2 : array_like, shape (s, s), optional
+    Q1, Q2 : float or array_like, shape (s, s), optional
         Diagonal weights of the law; defaults Q1 = I, Q2 = 0.01 I (as for
-        :class:`DualIDCController`).
+        :class:`DualIDCController`; a real number c: c I).
     z0_bound : float
         z_0 elements are drawn i.i.d. U(-z0_bound, z0_bound) (default 0.2),
         exactly as :class:`DualIDCController` draws them.

@@ -285,12 +285,13 @@ class RLSCEController(PolicyIOSystem):
         Number of plant inputs and outputs.
     n, p : int
         Past outputs and inputs in the regressor x, 0 <= p <= n.
-    Q1, Q2 : array_like, shape (s, s), optional
+    Q1, Q2 : float or array_like, shape (s, s), optional
         Diagonal weights of the cost; defaults Q1 = I, Q2 = 0.01 I (as for
-        :class:`DualIDCController`).
-    P0 : array_like, shape (s d, s d), optional
+        :class:`DualIDCController`). A real number c stands for c I, here
+        and for P0, Q_theta and R.
+    P0 : float or array_like, shape (s d, s d), optional
         Initial parameter covariance, d = s (n + p) + s + 1 (default I).
-    Q_theta : array_like, shape (s d, s d), optional
+    Q_theta : float or array_like, shape (s d, s d), optional
         Random-walk covariance of the parameters (default 1e-2 I). It lets
         the estimate follow the local linearisation of a nonlinear plant
         as the operating point moves; zero gives (regularised) least
@@ -301,7 +302,7 @@ class RLSCEController(PolicyIOSystem):
         the CE law would give u = 0 and never excite the plant, so the
         classical assumption of a known sign of the input gain is encoded
         as B_0 = I.
-    R : array_like, shape (s, s), optional
+    R : float or array_like, shape (s, s), optional
         Output-noise covariance (default 0.0015 I).
     u_max : float, optional
         Actuator bound ``|u_i| <= u_max``; the estimator learns from the

@@ -18,7 +18,6 @@ for n_a = 1 or 2. The equations and their numbers are in
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -360,6 +359,28 @@ class STRPolicy:
         """
         return with_input_bound(self, u_max, "STRController")
 
+    def with_applied_input(self, state: STRState, u) -> STRState:
+        """The state with u(k-1) in phi(k-1) replaced by the applied input.
+
+        The RLS correction with y(k) then pairs it with the input that
+        drove the plant, and the law's -r1 u(k-1) term uses it too.
+
+        Parameters
+        ----------
+        state : STRState
+            The state at step k, before :meth:`advance`.
+        u : array_like, shape (..., s)
+            The applied u(k-1) (at k = 0, the input u(-1) the plant had
+            before the loop started; the zero history's is 0).
+
+        Returns
+        -------
+        STRState
+        """
+        phi = state.phi.copy()
+        phi[..., self.n_a] = u  # phi_i(k-1) = [-y_i(k-1), ..., u_i(k-1), ...]
+        return state._replace(phi=phi)
+
     def initial_state(self, batch: tuple = (), rng=None, z0=None) -> STRState:
         """theta_0 (``z0`` if given), P_0, its design and zero history.
 
@@ -667,11 +688,8 @@ class STRController(PolicyIOSystem):
         p_o = check_unit_interval(p_o, "p_o", owner)
         b_min = check_positive_real(b_min, "b_min", owner)
         d = n_a + n_b + int(offset)
-        if P0 is None:
-            P0 = STR_PRESET["P0"]
-        if isinstance(P0, numbers.Real) and not isinstance(P0, bool):
-            P0 = check_positive_real(P0, "P0", owner) * np.eye(d)
-        P0 = check_covariance(P0, d, "P0", owner)
+        P0 = STR_PRESET["P0"] if P0 is None else P0
+        P0 = check_covariance(P0, d, "P0", owner)  # a number p: p I
         if theta0 is None:
             theta0 = np.zeros((s, d))
             theta0[:, n_a] = 1.0  # b0 = 1
