@@ -49,6 +49,7 @@ from .lost_samples import (
 )
 from .online import OnlineController
 from .policy import (
+    BuiltValue,
     Diagnostics,
     Policy,
     PolicyIOSystem,
@@ -60,6 +61,7 @@ from .policy import (
 from .strategies import ESTIMATORS, ExtendedEstimator, UnscentedEstimator
 
 __all__ = [
+    "BuiltValue",
     "ESTIMATORS",
     "MODES",
     "OnlineController",

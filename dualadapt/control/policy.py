@@ -503,7 +503,7 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
     params={"mode": "hce"})``); as everywhere in python-control they reach
     every subsystem that reads them. ``params`` declares them, as
     python-control's systems do, each with its built value as a
-    :class:`BuiltValue` (python-control hands every subsystem of an
+    :class:`~dualadapt.control.BuiltValue` (python-control hands every subsystem of an
     interconnection the union of all declared defaults: a plain default of
     one controller would set another's).
     """
@@ -767,9 +767,9 @@ class BuiltValue:
     python-control merges every subsystem's declared defaults into an
     interconnection's ``params`` and hands the union to each subsystem, so a
     plain default of one controller (``u_max = 4``) would reach another one
-    in the same ``ct.interconnect`` as if it were given. A :class:`BuiltValue`
-    from any controller means "keep your own setting" to every controller of
-    the package; a plain value given at simulation time changes it.
+    in the same ``ct.interconnect`` as if it were given. A built value from
+    any controller means "keep your own setting" to every controller of the
+    package; a plain value given at simulation time changes it.
 
     Parameters
     ----------
@@ -799,9 +799,10 @@ def param_defaults(policy) -> dict:
 
     python-control's systems declare their parameters in ``sys.params``, a
     dict of default values; ``ct.input_output_response(..., params=...)``
-    overrides them. Each default is a :class:`BuiltValue` of the built
-    setting: the policy's own ``param_defaults`` (a dict: the IDC core's
-    ``mode`` is the one its Q3 belongs to, its ``Q3`` the diagonal matrix)
+    overrides them. Each default is a
+    :class:`~dualadapt.control.BuiltValue` of the built setting: the
+    policy's own ``param_defaults`` (a dict: the IDC core's ``mode`` is the
+    one its Q3 belongs to, its ``Q3`` the diagonal matrix)
     or, failing that, its attributes of the names in ``param_names``
     (``u_max``).
 
@@ -812,7 +813,8 @@ def param_defaults(policy) -> dict:
     Returns
     -------
     dict
-        One :class:`BuiltValue` per name in ``policy.param_names``, in order.
+        One :class:`~dualadapt.control.BuiltValue` per name in
+        ``policy.param_names``, in order.
     """
     own = getattr(policy, "param_defaults", None)
     if own is None:
