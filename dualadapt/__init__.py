@@ -82,6 +82,7 @@ _PUBLIC = {
     # study
     "build_controller": "study",
     "closed_loop": "study",
+    "controller_applies": "study",
     "controller_names": "study",
     "draw_trial_inputs": "study",
     "figure2_trials": "study",

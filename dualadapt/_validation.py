@@ -11,14 +11,17 @@ expected and what was given.
 
 from __future__ import annotations
 
+import difflib
 import numbers
 
 import numpy as np
 from control import ControlArgument, ControlDimension
 
 __all__ = [
+    "check_choice",
     "check_covariance",
     "check_diagonal",
+    "check_finite_reference",
     "check_matrix",
     "check_nonnegative_real",
     "check_positive_int",
@@ -27,6 +30,7 @@ __all__ = [
     "check_unit_interval",
     "check_vector",
     "describe",
+    "did_you_mean",
     "dimension_error",
     "parameter_error",
     "scaled_identity",
@@ -436,3 +440,98 @@ def check_covariance(
             name, owner, "be positive semidefinite (all eigenvalues >= 0)", arr
         )
     return arr
+
+
+def did_you_mean(value, choices) -> str:
+    """`` Did you mean 'UKF-Dual'?`` for a near miss of ``choices``, else ``""``.
+
+    The same name in another case first, then the closest by
+    :func:`difflib.get_close_matches` (ignoring case).
+
+    Parameters
+    ----------
+    value : object
+        What was given (only a str can be a near miss).
+    choices : iterable of str
+        The names that would have been accepted.
+
+    Returns
+    -------
+    str
+        Empty, or a sentence with a leading space, to append to a message.
+    """
+    if not isinstance(value, str):
+        return ""
+    folded = {}
+    for choice in choices:
+        folded.setdefault(choice.casefold(), choice)
+    match = folded.get(value.casefold())
+    if match is None:
+        close = difflib.get_close_matches(value.casefold(), list(folded), n=1)
+        match = folded[close[0]] if close else None
+    return "" if match is None else f" Did you mean {match!r}?"
+
+
+def check_choice(value, choices, name: str, owner: str, expectation=None):
+    """Return ``value`` if it is one of ``choices``, else say which was meant.
+
+    Parameters
+    ----------
+    value : object
+    choices : sequence of str
+    name, owner : str
+        Parameter and owner names used in the error message.
+    expectation : str, optional
+        Default "be one of [...]".
+
+    Returns
+    -------
+    object
+        ``value``.
+
+    Raises
+    ------
+    ValueError
+        The template's message, then " Did you mean 'X'?" for a near miss
+        (:func:`did_you_mean`).
+    """
+    choices = list(choices)
+    if isinstance(value, str) and value in choices:
+        return value
+    expectation = f"be one of {choices}" if expectation is None else expectation
+    error = parameter_error(name, owner, expectation, value)
+    raise ValueError(f"{error}{did_you_mean(value, choices)}")
+
+
+def check_finite_reference(y_d, name: str, owner: str) -> np.ndarray:
+    """Return ``y_d`` (shape (s, T)) if every sample is finite, else say where not.
+
+    A NaN or inf in the reference would first show up far from its cause
+    (in a controller's law, or as an integrator's failure on a sampled
+    plant), so it is refused before the loop starts.
+
+    Parameters
+    ----------
+    y_d : ndarray, shape (s, T)
+        The reference y_d,0 ... y_d,T-1.
+    name, owner : str
+        Parameter and owner names used in the error message.
+
+    Returns
+    -------
+    ndarray, shape (s, T)
+
+    Raises
+    ------
+    ValueError
+        "The reference y_d of <owner> is not finite at k = <k>: ...".
+    """
+    bad = ~np.isfinite(y_d)
+    if np.any(bad):
+        k = int(np.argmax(bad.any(axis=0)))
+        raise ValueError(
+            f"The reference y_d of {owner} is not finite at k = {k}: "
+            f"y_d[:, {k}] = {y_d[:, k].tolist()}; the '{name}' parameter must "
+            "give finite values."
+        )
+    return y_d

@@ -11,6 +11,7 @@ import math
 import os
 import sys
 import tempfile
+import textwrap
 from pathlib import Path
 
 __all__ = ["main"]
@@ -21,6 +22,32 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Help that shows each default and never breaks a line at a hyphen.
+
+    argparse wraps with textwrap, which breaks after hyphens by default
+    ("NN-" / "GD-CE"), so a controller name copied from the help would not
+    be a name.
+    """
+
+    def _split_lines(self, text, width):
+        text = self._whitespace_matcher.sub(" ", text).strip()
+        return textwrap.wrap(
+            text, width, break_on_hyphens=False, break_long_words=False
+        )
+
+    def _fill_text(self, text, width, indent):
+        text = self._whitespace_matcher.sub(" ", text).strip()
+        return textwrap.fill(
+            text,
+            width,
+            initial_indent=indent,
+            subsequent_indent=indent,
+            break_on_hyphens=False,
+            break_long_words=False,
+        )
 
 
 def _bounded(convert, minimum, *, inclusive: bool, what: str):
@@ -89,7 +116,8 @@ def _run_options(cmd, chunk: int, out: Path | None) -> None:
         "--out",
         type=Path,
         default=out,
-        help="output directory" + ("" if out else " (None: results/NAME)"),
+        help="output directory"
+        + ("" if out else " (None: results/NAME, NAME the problem's name)"),
     )
     cmd.add_argument(
         "--scheduler",
@@ -119,7 +147,7 @@ def _build_parser() -> argparse.ArgumentParser:
         prog="dualadapt",
         description="Dual adaptive neuro-control of nonlinear MIMO systems: "
         "reproduce the paper's Table I and Figure 2.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_HelpFormatter,
     )
     parser.add_argument(
         "--version", action="version", version=f"%(prog)s {__version__}"
@@ -129,7 +157,7 @@ def _build_parser() -> argparse.ArgumentParser:
     t1 = sub.add_parser(
         "table1",
         help="the paper's Monte Carlo Table I",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_HelpFormatter,
     )
     _run_options(t1, montecarlo.CHUNK, Path("results/table1"))
     t1.add_argument(
@@ -150,12 +178,12 @@ def _build_parser() -> argparse.ArgumentParser:
     sub.add_parser(
         "problems",
         help="list the benchmark problems (name, sizes, source)",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_HelpFormatter,
     )
     st = sub.add_parser(
         "study",
         help="a Monte Carlo study on a benchmark problem or your own file",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_HelpFormatter,
     )
     st.add_argument(
         "problem",
@@ -174,7 +202,7 @@ def _build_parser() -> argparse.ArgumentParser:
     f2 = sub.add_parser(
         "figure2",
         help="the paper's Figure 2 (one trial of each mode)",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_HelpFormatter,
     )
     f2.add_argument("--seed", type=_nonnegative_int, default=0, help="trial seed")
     f2.add_argument(
@@ -190,21 +218,27 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _controller_list(text, parser) -> list[str] | None:
-    from .study.registry import controller_names
-
     if text is None:
         return None
     names = [c.strip() for c in text.split(",") if c.strip()]
+    return _known_controllers(names, parser, "argument --controllers")
+
+
+def _known_controllers(names, parser, where: str) -> list[str]:
+    """``names`` if each is a registered controller, once; else one line, exit 2."""
+    from ._validation import did_you_mean
+    from .study.registry import controller_names
+
     known = list(controller_names())
     unknown = [n for n in names if n not in known]
     if unknown or not names:
         bad = repr(unknown[0]) if unknown else "(none given)"
+        hint = did_you_mean(unknown[0], known) if unknown else ""
         parser.error(
-            f"argument --controllers: unknown controller {bad}; "
-            f"choose from {', '.join(known)}"
+            f"{where}: unknown controller {bad}; choose from {', '.join(known)}.{hint}"
         )
     if len(set(names)) != len(names):
-        parser.error("argument --controllers: a controller is named twice")
+        parser.error(f"{where}: a controller is named twice")
     return names
 
 
@@ -213,17 +247,20 @@ def _run(args, parser, scenario, names, files) -> int:
     from .study import montecarlo
     from .study.checkpoints import ResumeMismatch
     from .study.datafiles import write_files
-    from .study.registry import NotApplicable, build_controller
+    from .study.registry import NotApplicable
 
+    # a study that cannot run is refused before any trial, and before any
+    # folder is made: the plant, its signals and reference, each row
+    subject = "argument problem" if args.command == "study" else "argument"
+    try:
+        names = montecarlo.check_study(scenario, names)
+    except NotApplicable as exc:
+        parser.error(f"argument --controllers: {exc}")
+    except (ValueError, TypeError) as exc:
+        parser.error(f"{subject}: {exc}")
     why = _writable_dir(args.out)
     if why:
         parser.error(f"argument --out: cannot write to {args.out}: {why}")
-    try:  # a row that cannot apply is refused before any trial
-        names = montecarlo.default_controllers(scenario) if names is None else names
-        for name in names:
-            build_controller(name, scenario)
-    except NotApplicable as exc:
-        parser.error(f"argument --controllers: {exc}")
 
     bar = None
     if not args.quiet:
@@ -261,7 +298,10 @@ def _run(args, parser, scenario, names, files) -> int:
 
     texts = files(result)
     result.files.update(write_files(args.out, texts))
-    fig = plot_cost_distribution(result.costs)
+    fig = plot_cost_distribution(
+        result.costs,
+        title=f"Accumulated cost C per trial: problem '{scenario.problem.name}'",
+    )
     fig.savefig(args.out / "costs.png", dpi=120)  # constrained layout: already fits
     markdown = next(name for name in texts if name.endswith(".md"))
     print(texts[markdown], end="")
@@ -319,10 +359,16 @@ def load_study(path: Path):
     if not hasattr(module, "study"):
         raise ValueError(f"{path} defines no `study` (a Scenario or a Problem)")
     controllers = getattr(module, "controllers", None)
+    if isinstance(controllers, str):
+        raise ValueError(
+            f"{path.name}'s `controllers` must be a list of names, such as "
+            f"[{controllers!r}]; got the str {controllers!r}"
+        )
     return module.study, None if controllers is None else list(controllers)
 
 
 def _study(args, parser) -> int:
+    from ._validation import did_you_mean
     from .problems import PROBLEMS
     from .report import study_files
     from .study.problem import Problem
@@ -338,24 +384,28 @@ def _study(args, parser) -> int:
             study, file_names = load_study(path)
         except ValueError as exc:
             parser.error(f"argument problem: {exc}")
-        names = names if names is not None else file_names
-        label = path.stem
+        if names is None and file_names is not None:
+            where = f"argument problem: {path.name}'s `controllers`"
+            names = _known_controllers(file_names, parser, where)
     elif target in PROBLEMS:
-        study, label = PROBLEMS[target], target
+        study = PROBLEMS[target]
     else:
         parser.error(
             f"argument problem: unknown problem {target!r}; choose from "
-            f"{', '.join(PROBLEMS)} or give a .py file"
+            f"{', '.join(PROBLEMS)} or give a .py file.{did_you_mean(target, PROBLEMS)}"
         )
     if isinstance(study, Problem):
-        study = Scenario.for_problem(study)
+        try:
+            study = Scenario.for_problem(study)
+        except (ValueError, TypeError) as exc:
+            parser.error(f"argument problem: {exc}")
     if not isinstance(study, Scenario):
         parser.error(
             f"argument problem: `study` must be a Scenario or a Problem, "
             f"got {type(study).__name__}"
         )
-    if args.out is None:
-        args.out = Path("results") / label
+    if args.out is None:  # the problem's name, whatever the file is called
+        args.out = Path("results") / study.problem.name
     return _run(args, parser, study, names, study_files)
 
 

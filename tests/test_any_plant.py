@@ -246,3 +246,163 @@ def test_print_shows_groups_not_every_label():
     assert "estimator ukf, mode dual: Q1 = I, Q2 = 0.01 I, Q3 = -0.7 I" in text
     assert "u_max = 4" in text and "z_hat[12]" not in text and len(text) < 800
     assert len(repr(da.RLSCEController(2))) < 120
+
+
+def pendulum(names, dt=None):
+    """theta'' = -sin(theta) - 0.2 theta' + tau as a user names its signals."""
+    u_name, y_name = names
+    return ct.nlsys(
+        lambda t, x, u, p: np.array([x[1], -np.sin(x[0]) - 0.2 * x[1] + u[0]]),
+        lambda t, x, u, p: x[:1],
+        inputs=[u_name],
+        outputs=[y_name],
+        states=2,
+        name="pend",
+    )
+
+
+def discrete_pendulum(names):
+    """The pendulum by explicit Euler steps of 0.05 s, as a discrete nlsys."""
+    u_name, y_name = names
+    return ct.nlsys(
+        lambda t, x, u, p: (
+            x + 0.05 * np.array([x[1], -np.sin(x[0]) - 0.2 * x[1] + u[0]])
+        ),
+        lambda t, x, u, p: x[:1],
+        inputs=[u_name],
+        outputs=[y_name],
+        states=2,
+        dt=0.05,
+        name="pend",
+    )
+
+
+def loop_trial(plant, ctrl, y_d, noise, **names):
+    """One trial through ct.input_output_response of closed_loop(**names)."""
+    n = noise.shape[-1]
+    x0 = np.concatenate([np.zeros(plant.nstates), ctrl.initial_state(rng=7)])
+    loop = da.closed_loop(plant, ctrl, **names)
+    U = np.vstack([y_d[:, 1:], noise])
+    return ct.input_output_response(loop, 0.05 * np.arange(n), U, x0)
+
+
+@pytest.mark.parametrize("sampled", [False, True])
+def test_a_plant_with_its_own_signal_names_maps_them(sampled):
+    """u='tau', y='theta': the loop and the native run are the trial of the
+    same plant with the default names u[0], y[0] (renaming changes nothing)."""
+
+    def make(names):
+        if sampled:
+            return da.sampled_system(pendulum(names), 0.05)
+        return discrete_pendulum(names)
+
+    own, default = make(("tau", "theta")), make(("u[0]", "y[0]"))
+    ctrl = da.DualIDCController(1, 2, 0, dt=0.05, u_max=2.0, name="c")
+    n = 30
+    y_d = 0.5 * np.sign(np.sin(np.arange(n + 1) / 6.0))[None, :]
+    noise = np.random.default_rng(1).normal(0, 0.02, (1, n))
+    native = da.run_closed_loop(own, ctrl, y_d, noise, rng=7, u="tau", y="theta")
+    reference = da.run_closed_loop(default, ctrl, y_d, noise, rng=7)
+    np.testing.assert_array_equal(native.y, reference.y)
+    np.testing.assert_array_equal(native.u, reference.u)
+    resp = loop_trial(own, ctrl, y_d, noise, u="tau", y="theta")
+    assert np.ptp(native.y) > 0.1  # the loop moves the pendulum
+    atol = 1e-6 if sampled else 1e-9  # solve_ivp's steps differ by path
+    np.testing.assert_allclose(resp.outputs[0], native.y[0], rtol=0, atol=atol)
+    np.testing.assert_allclose(resp.outputs[1], native.u[0], rtol=0, atol=atol)
+
+
+def test_two_controls_map_by_lists_in_the_controllers_order():
+    """s = 2 by lists: the plant's inputs in another order than its names say."""
+
+    def update(t, x, u, p):  # inputs in the plant's order: (tau_b, noise_b, tau_a)
+        return 0.5 * np.sin(x) + np.array([u[2], u[0]]) + np.array([0.0, u[1]])
+
+    plant = ct.nlsys(
+        update,
+        lambda t, x, u, p: x[::-1],  # outputs (theta_b, theta_a)
+        inputs=["tau_b", "noise_b", "tau_a"],
+        outputs=["theta_b", "theta_a"],
+        states=2,
+        dt=0.02,
+        name="twin",
+    )
+    mapping = dict(u=["tau_a", "tau_b"], y=["theta_a", "theta_b"])
+    ctrl = da.DualIDCController(2, 1, 0, u_max=2.0, name="c")
+    with pytest.raises(ValueError, match="must have the noise inputs"):
+        da.closed_loop(plant, ctrl, **mapping, e=["noise_a", "noise_b"])
+    with pytest.raises(ValueError, match="input that nothing drives: 'twin.noise_b'"):
+        da.closed_loop(plant, ctrl, **mapping)
+    # the same plant written with the default names, in the default order
+    plain = ct.nlsys(
+        lambda t, x, u, p: 0.5 * np.sin(x) + u[:2] + np.array([0.0, u[3]]),
+        lambda t, x, u, p: x,
+        inputs=["u[0]", "u[1]", "e[0]", "e[1]"],
+        outputs=["y[0]", "y[1]"],
+        states=2,
+        dt=0.02,
+        name="plain",
+    )
+    # its e[0] has no counterpart in the twin: drive it with zeros
+    n = 25
+    y_d = np.vstack([0.4 * np.ones(n + 1), -0.3 * np.ones(n + 1)])
+    noise = np.random.default_rng(2).normal(0, 0.03, (2, n))
+    noise[0] = 0.0
+    with_e = dict(mapping, e=["tau_b", "noise_b"])
+    with pytest.raises(ValueError, match="'twin.tau_b' is named twice"):
+        da.run_closed_loop(plant, ctrl, y_d, noise, rng=3, **with_e)
+    twin3 = ct.nlsys(  # a third input for e[0], so that every input is driven
+        lambda t, x, u, p: update(t, x, u[:3], p),
+        lambda t, x, u, p: x[::-1],
+        inputs=["tau_b", "noise_b", "tau_a", "noise_a"],
+        outputs=["theta_b", "theta_a"],
+        states=2,
+        dt=0.02,
+        name="twin",
+    )
+    names = dict(mapping, e=["noise_a", "noise_b"])
+    ours = da.run_closed_loop(twin3, ctrl, y_d, noise, rng=3, **names)
+    theirs = da.run_closed_loop(plain, ctrl, y_d, noise, rng=3)
+    np.testing.assert_array_equal(ours.y, theirs.y)
+    assert np.abs(ours.y[1, 1:] - ours.y[1, 0]).max() > 0.1
+    loop = da.closed_loop(twin3, ctrl, **names)
+    x0 = np.concatenate([np.zeros(2), ctrl.initial_state(rng=3)])
+    U = np.vstack([y_d[:, 1:], noise])
+    resp = ct.input_output_response(loop, 0.02 * np.arange(n), U, x0)
+    np.testing.assert_allclose(resp.outputs[:2], ours.y, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "names,message",
+    [
+        (
+            {},
+            r"must have the control inputs u\[0\]; couldn't find signal "
+            r"'pend\$sampled.u\[0\]' among \['tau'\]; pass u='tau' \(or u=\[...\]\) "
+            "to closed_loop.",
+        ),
+        (
+            {"u": "tau"},
+            r"couldn't find signal 'pend\$sampled.y\[0\]' among \['theta'\]; "
+            r"pass y='theta' \(or y=\[...\]\) to closed_loop.",
+        ),
+        (
+            {"u": "torque", "y": "theta"},
+            r"couldn't find signal 'pend\$sampled.torque' \(or torque\[0\]\) among "
+            r"\['tau'\]; pass u='tau'",
+        ),
+        (
+            {"u": ["tau", "tau"], "y": "theta"},
+            r"'u' parameter of closed_loop; expected 1 name of control inputs",
+        ),
+        ({"u": 3}, "'u' parameter of closed_loop must be a signal name or a list"),
+    ],
+)
+def test_an_unmapped_plant_names_the_missing_signal_and_how_to_map_it(names, message):
+    plant = da.sampled_system(pendulum(("tau", "theta")), 0.05)
+    ctrl = da.DualIDCController(1, 2, 0, dt=0.05)
+    with pytest.raises((ValueError, TypeError), match=message):
+        da.closed_loop(plant, ctrl, **names)
+    native = message.replace("closed_loop", "run_closed_loop")
+    with pytest.raises((ValueError, TypeError), match=native):
+        da.run_closed_loop(plant, ctrl, np.zeros((1, 6)), np.zeros((1, 5)), **names)

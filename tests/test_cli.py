@@ -162,3 +162,34 @@ def test_table1_numbers_are_pinned(tmp_path):
         assert costs[name][int(trial)] == pytest.approx(
             float(cost), rel=PER_TRIAL_RTOL[name]
         ), (name, trial)
+
+
+@pytest.mark.parametrize("command", [[], ["table1"], ["study"], ["figure2"]])
+def test_help_never_breaks_a_name_at_its_hyphen(command):
+    """Narrow help wraps between words only: "NN-GD-CE" stays one word."""
+    res = subprocess.run(
+        [sys.executable, "-m", "dualadapt", *command, "--help"],
+        capture_output=True,
+        text=True,
+        env={**ENV, "COLUMNS": "50"},
+    )
+    assert res.returncode == 0
+    words = [w.strip(",.()") for w in res.stdout.split()]
+    assert not [w for w in words if w.endswith("-")], res.stdout
+    if command in (["table1"], ["study"]):
+        for name in da.study.ALL_CONTROLLERS:
+            assert name in words, name
+
+
+def test_an_unknown_controller_gets_a_did_you_mean(tmp_path):
+    res = subprocess.run(
+        [sys.executable, "-m", "dualadapt", "table1", "--controllers", "ukf-dual"],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=tmp_path,
+    )
+    assert res.returncode == 2 and "unknown controller 'ukf-dual'" in res.stderr
+    assert res.stderr.strip().endswith("Did you mean 'UKF-Dual'?")
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert not list(tmp_path.iterdir())

@@ -210,3 +210,227 @@ def test_study_errors_exit_2_with_one_line(args, message, tmp_path):
     )
     assert res.returncode == 2 and message in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
+
+
+def pendulum_ode(t, x, u, params):
+    return np.array([x[1], -np.sin(x[0]) - 0.5 * x[1] + u[0]])
+
+
+def sampled_pendulum(dt, names=("tau", "theta")):
+    """A continuous plant whose signals have the user's names."""
+    pend = ct.nlsys(
+        pendulum_ode,
+        lambda t, x, u, p: x[:1],
+        inputs=[names[0]],
+        outputs=[names[1]],
+        states=2,
+        name="pend",
+    )
+    return da.sampled_system(pend, dt)
+
+
+def default_pendulum(dt):
+    return sampled_pendulum(dt, ("u[0]", "y[0]"))
+
+
+def test_a_problem_maps_its_plants_signal_names():
+    """u='tau', y='theta' in the Problem: the same costs as the plant with the
+    default names u[0], y[0], trial for trial (the same operations run)."""
+    common = dict(reference=steps, s=1, n=2, p=0, dt=0.1, n_steps=25, noise_var=1e-3)
+    common.update(u_max=3.0, source="a test, 2026")
+    named = da.Problem(
+        name="pend", plant=sampled_pendulum, u="tau", y="theta", **common
+    )
+    plain = da.Problem(name="pend", plant=default_pendulum, **common)
+    rows = ["UKF-Dual", "RLS-CE"]
+    ours = da.run_study(named, controllers=rows, trials=3, jobs=1)
+    theirs = da.run_study(plain, controllers=rows, trials=3, jobs=1)
+    for row in rows:
+        np.testing.assert_array_equal(ours.costs[row], theirs.costs[row])
+    assert np.ptp(ours.costs["UKF-Dual"]) > 0  # three different trials
+    trial = da.simulate(da.Scenario.for_problem(named), seed=2)
+    alone = da.run_closed_loop(
+        default_pendulum(0.1),
+        da.Scenario.for_problem(plain).controller(),
+        da.Scenario.for_problem(plain).reference(),
+        da.trial_noise(da.trial_streams(2)[0], 1, 25, 1e-3),
+        rng=da.trial_streams(2)[1],
+    )
+    np.testing.assert_array_equal(trial.y, alone.y)
+    assert named.to_dict()["u"] == "tau" and "u" not in plain.to_dict()
+    listed = da.Problem(name="p", plant=sampled_pendulum, u=["tau"], **common)
+    assert listed.u == ("tau",) and listed.to_dict()["u"] == ["tau"]
+    with pytest.raises(TypeError, match="'y' parameter of Problem 'p' must be a"):
+        da.Problem(name="p", plant=sampled_pendulum, y=3, **common)
+
+
+def test_an_unmapped_problem_is_refused_before_any_file(tmp_path):
+    problem = da.Problem(
+        name="pend",
+        plant=sampled_pendulum,
+        reference=steps,
+        s=1,
+        n=2,
+        p=0,
+        dt=0.1,
+        n_steps=10,
+        noise_var=1e-3,
+        u_max=3.0,
+        source="-",
+    )
+    with pytest.raises(
+        ValueError,
+        match=r"couldn't find signal 'pend\$sampled.u\[0\]' among \['tau'\]; "
+        r"pass u='tau' \(or u=\[...\]\) to Problem 'pend'",
+    ):
+        da.run_study(problem, controllers=["RLS-CE"], trials=2, out=tmp_path / "o")
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_reference_that_is_not_finite_is_refused_up_front():
+    """Not blamed on the integrator of a sampled plant ("solve_ivp failed")."""
+    ctrl = da.DualIDCController(1, 2, 0, dt=0.1, u_max=3.0)
+    y_d = np.ones((1, 11))
+    y_d[0, 4] = np.nan
+    with pytest.raises(
+        ValueError,
+        match=r"The reference y_d of run_closed_loop is not finite at k = 4: "
+        r"y_d\[:, 4\] = \[nan\]",
+    ):
+        da.run_closed_loop(default_pendulum(0.1), ctrl, y_d, np.zeros((1, 10)), rng=0)
+
+
+STUDY_FILE = """
+import numpy as np
+import control as ct
+import dualadapt as da
+
+
+def plant(dt):
+    return da.affine_plant(
+        lambda x: 0.5 * np.sin(x), lambda x: np.ones((*x.shape, 1)), s=1, dt=dt
+    )
+
+
+def pend(dt):
+    sys_ = ct.nlsys(lambda t, x, u, p: -x + np.tanh(x) + u, None,
+                    inputs=["tau"], outputs=["theta"], states=1, name="pend")
+    return da.sampled_system(sys_, dt)
+
+
+def reference(n_samples, dt):
+    return 0.5 * np.ones((S, n_samples))
+
+
+def nan_reference(n_samples, dt):
+    r = 0.5 * np.ones((1, n_samples))
+    r[0, 3] = np.nan
+    return r
+
+
+def problem(**changes):
+    kw = dict(name="mine", plant=plant, reference=reference, s=1, n=1, p=0,
+              dt=0.02, n_steps=20, noise_var=0.001, u_max=2.0, source="my file")
+    return da.Problem(**{**kw, **changes})
+
+
+S = 1
+"""
+
+
+@pytest.mark.parametrize(
+    "body,message",
+    [
+        (
+            'study = problem()\ncontrollers = ["UKF-dual"]',
+            "argument problem: my_file.py's `controllers`: unknown controller "
+            "'UKF-dual'; choose from EKF-HCE,",
+        ),
+        (
+            "S = 2\nstudy = problem(s=2)",
+            "Incompatible dimensions of the 'plant' parameter of Problem 'mine'; "
+            "expected 2 signals u[i] (the controller's size) but found 1",
+        ),
+        (
+            "study = problem(plant=pend)",
+            "couldn't find signal 'pend$sampled.u[0]' among ['tau']; pass "
+            "u='tau' (or u=[...]) to Problem 'mine'.",
+        ),
+        (
+            'study = problem(plant=pend, u="tau", y="angle")',
+            "couldn't find signal 'pend$sampled.angle' (or angle[0]) among "
+            "['theta']; pass y='theta'",
+        ),
+        (
+            "study = problem(p=2)",
+            "The 'p' parameter of Problem 'mine' must satisfy 0 <= p <= n = 1. "
+            "Got 2 instead.",
+        ),
+        (
+            'study = problem(plant=pend, reference=nan_reference, u="tau", y="theta")',
+            "The reference y_d of Problem 'mine' is not finite at k = 3",
+        ),
+        ('study = problem()\ncontrollers = "UKF-Dual"', "must be a list of names"),
+    ],
+)
+def test_a_bad_study_file_is_one_line_and_writes_nothing(body, message, tmp_path):
+    (tmp_path / "my_file.py").write_text(STUDY_FILE + body + "\n")
+    res = subprocess.run(
+        [sys.executable, "-m", "dualadapt", "study", "my_file.py", "--trials", "2"],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=tmp_path,
+    )
+    assert res.returncode == 2 and message in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "results").exists()  # no partial results/NAME/chunks
+
+
+def test_a_study_file_writes_to_the_problems_name_and_titles_its_plot(
+    tmp_path, monkeypatch
+):
+    """results/mine (the Problem's name), not results/my_file (the file's)."""
+    from dualadapt import cli, report
+
+    (tmp_path / "my_file.py").write_text(
+        STUDY_FILE + 'study = problem()\ncontrollers = ["Known-model"]\n'
+    )
+    titles = []
+    plot = report.plot_cost_distribution
+
+    def spy(costs, **kwargs):
+        titles.append(kwargs.get("title"))
+        return plot(costs, **kwargs)
+
+    monkeypatch.setattr(report, "plot_cost_distribution", spy)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
+    args = ["study", "my_file.py", "--trials", "2", "--jobs", "1", "--quiet"]
+    assert cli.main(args) == 0
+    assert (tmp_path / "results" / "mine" / "costs.png").stat().st_size > 0
+    assert not (tmp_path / "results" / "my_file").exists()
+    assert titles == ["Accumulated cost C per trial: problem 'mine'"]
+
+
+def test_names_get_a_did_you_mean():
+    with pytest.raises(
+        ValueError, match=r"Got 'ukf-dual' instead. Did you mean 'UKF-Dual'\?"
+    ):
+        da.build_controller("ukf-dual", da.PAPER)
+    with pytest.raises(ValueError, match=r"Did you mean 'UKF-Dual'\?"):
+        da.run_study(da.PAPER, controllers=["UKF-Dula"], trials=1)
+    with pytest.raises(ValueError, match=r"Did you mean 'van-der-pol'\?"):
+        da.problems.get_problem("Van-der-Pol")
+    with pytest.raises(ValueError) as info:
+        da.problems.get_problem("zzz")
+    assert "Did you mean" not in str(info.value)  # nothing near: no guess
+    res = subprocess.run(
+        [sys.executable, "-m", "dualadapt", "study", "Paper", "--trials", "1"],
+        capture_output=True,
+        text=True,
+        env=ENV,
+    )
+    assert res.returncode == 2 and "Did you mean 'paper'?" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1

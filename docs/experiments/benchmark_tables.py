@@ -69,7 +69,7 @@ def main(argv=None) -> None:
             rows = [
                 r
                 for r in args.rows.split(",")
-                if r != "Known-model" or montecarlo._applies(r, scenario)
+                if r != "Known-model" or da.controller_applies(r, scenario)
             ]
         else:
             rows = montecarlo.default_controllers(scenario)

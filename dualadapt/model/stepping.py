@@ -2,11 +2,13 @@
 
 The native loop needs three things of a plant: which inputs are the
 controls ``u[i]`` and which the noise ``e[i]`` (optional), its output y_k,
-and its next state. :func:`plant_signals` finds the signals by name and
-says what is missing; :func:`batch_plant` wraps an :class:`AffinePlant`, a
-:class:`SampledSystem` or any discrete ``ct.NonlinearIOSystem`` so that a
-batch of trials advances at once where the plant's functions broadcast
-(checked, never assumed) and trial by trial where they do not.
+and its next state. :func:`plant_signals` finds the signals by name (the
+default names or the plant's own, mapped with ``u=``, ``y=``, ``e=``) and
+says what is missing and how to map it; :func:`batch_plant` wraps an
+:class:`AffinePlant`, a :class:`SampledSystem` or any discrete
+``ct.NonlinearIOSystem`` so that a batch of trials advances at once where
+the plant's functions broadcast (checked, never assumed) and trial by trial
+where they do not.
 
 Timing (docs/design.md): the output y_k does not depend on u_k (no direct
 feedthrough); ``e[i]`` at step k is the noise e_{k+1} that enters y_{k+1}.
@@ -68,8 +70,70 @@ def _indexed(labels, base):
     return found
 
 
-def plant_signals(plant, s: int | None = None, owner: str = "closed_loop"):
-    """Find a plant's ``u[i]``, optional ``e[i]`` and ``y[i]`` signals.
+#: The roles of a plant's signals in the loop, for the messages.
+_ROLES = {"u": "control inputs", "y": "outputs", "e": "noise inputs"}
+
+
+def _role_names(value, role: str, owner: str):
+    """A role's mapping as given: None, one name, or a tuple of names."""
+    if value is None or isinstance(value, str):
+        return value
+    if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+        return tuple(value)
+    raise parameter_error(
+        role, owner, "be a signal name or a list of signal names", value, TypeError
+    )
+
+
+def _find(labels, role: str, given):
+    """{i: position} of the role's signals among ``labels`` under a mapping.
+
+    None: the labels ``role[i]``; a tuple: those names, in order; a name:
+    that label if the plant has it (one signal), else the labels ``name[i]``.
+    """
+    labels = list(labels)
+    if isinstance(given, tuple):
+        return {i: labels.index(n) for i, n in enumerate(given) if n in labels}
+    if given is not None and given in labels:
+        return {0: labels.index(given)}
+    return _indexed(labels, role if given is None else given)
+
+
+def _expected(labels, role: str, given, s: int) -> list:
+    """The labels the mapping asks for, for ``s`` signals."""
+    if isinstance(given, tuple):
+        return list(given)
+    if given is not None and given in labels:
+        return [given]
+    base = role if given is None else given
+    return [f"{base}[{i}]" for i in range(s)]
+
+
+def _how_to_map(role: str, candidates: list, s: int, owner: str) -> str:
+    """How to name a role's signals: "pass u='tau' (or u=[...]) to owner"."""
+    if s == 1:
+        example = repr(candidates[0]) if candidates else "'NAME'"
+        return f"pass {role}={example} (or {role}=[...]) to {owner}"
+    example = repr(candidates[:s]) if len(candidates) >= s else "[...]"
+    return f"pass {role}={example} (a list of {s} names) to {owner}"
+
+
+def plant_signals(
+    plant,
+    s: int | None = None,
+    owner: str = "closed_loop",
+    *,
+    u=None,
+    y=None,
+    e=None,
+):
+    """Find a plant's controls, its outputs and its optional noise inputs.
+
+    By default the controls are the inputs ``u[i]``, the outputs ``y[i]``
+    and the noise inputs ``e[i]`` (or none). A plant with names of its own
+    maps them: ``u='tau'`` (one signal with that label, or the labels
+    ``tau[0]``, ``tau[1]``, ...) or ``u=['tau_1', 'tau_2']`` (in the
+    controller's order), and likewise ``y`` and ``e``.
 
     Parameters
     ----------
@@ -78,6 +142,10 @@ def plant_signals(plant, s: int | None = None, owner: str = "closed_loop"):
         Expected number of controls and outputs (the controller's).
     owner : str
         Function name for error messages.
+    u, y, e : str or sequence of str, optional
+        The plant's labels for the controls u_k, the outputs y_k and the
+        noise inputs (e_{k+1} at step k); default ``u[i]``, ``y[i]`` and
+        ``e[i]`` (without noise inputs the noise is added to the output).
 
     Returns
     -------
@@ -86,54 +154,109 @@ def plant_signals(plant, s: int | None = None, owner: str = "closed_loop"):
     Raises
     ------
     ct.ControlDimension
-        If the plant has a full set u[0..m-1] (or y[...]) of another size
-        than the controller's s.
+        If the plant has a full set u[0..m-1] (or y[...]), or a mapping
+        names a number of signals, of another size than the controller's s.
     ValueError
-        Naming the missing signal and the names found, or an input that
-        nothing would drive.
+        Naming the missing signal, the names found and how to map it, a
+        signal named twice, or an input that nothing would drive.
+    ct.ControlArgument
+        If a mapping is neither a name nor a list of names.
     """
     name = plant.name
-    found = {
-        "u": _indexed(plant.input_labels, "u"),
-        "y": _indexed(plant.output_labels, "y"),
+    given = {
+        "u": _role_names(u, "u", owner),
+        "y": _role_names(y, "y", owner),
+        "e": _role_names(e, "e", owner),
     }
-    e = _indexed(plant.input_labels, "e")
-    s = len(found["u"]) if s is None else s
-    for base, labels in (("u", plant.input_labels), ("y", plant.output_labels)):
-        have = found[base]
-        if have and sorted(have) == list(range(len(have))) and len(have) != s:
+    inputs, outputs = list(plant.input_labels), list(plant.output_labels)
+    found = {
+        "u": _find(inputs, "u", given["u"]),
+        "y": _find(outputs, "y", given["y"]),
+        "e": _find(inputs, "e", given["e"]),
+    }
+    if s is None:
+        have_u = given["u"]
+        s = len(have_u) if isinstance(have_u, tuple) else len(found["u"])
+    noise = set(found["e"].values())
+    candidates = {
+        "u": [lbl for pos, lbl in enumerate(inputs) if pos not in noise],
+        "y": outputs,
+        "e": [lbl for pos, lbl in enumerate(inputs) if pos not in found["u"].values()],
+    }
+    roles = ("u", "y", "e") if given["e"] is not None else ("u", "y")
+    for role in roles:
+        labels, have, mapped = (
+            outputs if role == "y" else inputs,
+            found[role],
+            given[role],
+        )
+        expected = _expected(labels, role, mapped, s)
+        if isinstance(mapped, tuple) or (mapped is not None and mapped in labels):
+            if len(expected) != s:
+                raise dimension_error(
+                    role,
+                    owner,
+                    f"{s} name{'s' if s != 1 else ''} of {_ROLES[role]} (the "
+                    "controller's size)",
+                    f"{len(expected)} ({expected})",
+                )
+        elif have and sorted(have) == list(range(len(have))) and len(have) != s:
+            base = expected[0][: -len("[0]")]
             raise dimension_error(
                 "plant",
                 owner,
                 f"{s} signals {base}[i] (the controller's size)",
                 f"{len(have)} ({base}[0]..{base}[{len(have) - 1}])",
             )
-        missing = [f"{base}[{i}]" for i in range(s) if i not in have]
+        missing = [lbl for lbl in expected if lbl not in labels]
         if missing:
+            wanted, what = _span(expected), f"'{name}.{missing[0]}'"
+            if isinstance(mapped, str) and not have:  # neither 'tau' nor tau[i]
+                wanted = f"{role}={mapped!r} names"
+                what = f"'{name}.{mapped}' (or {_span(expected)})"
             raise ValueError(
-                f"The 'plant' parameter of {owner} must have signals "
-                f"{base}[0]..{base}[{s - 1}]; couldn't find signal "
-                f"'{name}.{missing[0]}' among {list(labels)}."
+                f"The 'plant' parameter of {owner} must have the {_ROLES[role]} "
+                f"{wanted}; couldn't find signal {what} among {labels}; "
+                f"{_how_to_map(role, candidates[role], s, owner)}."
             )
-    if e and sorted(e) != list(range(s)):
+    e_found = found["e"]
+    if given["e"] is None and e_found and sorted(e_found) != list(range(s)):
         raise ValueError(
             f"The 'plant' parameter of {owner} must have noise inputs "
-            f"e[0]..e[{s - 1}] or none; found {[f'e[{i}]' for i in sorted(e)]}."
+            f"e[0]..e[{s - 1}] or none; found "
+            f"{[f'e[{i}]' for i in sorted(e_found)]}; "
+            f"{_how_to_map('e', candidates['e'], s, owner)}."
         )
-    used = set(found["u"].values()) | set(e.values())
-    unrouted = [lbl for pos, lbl in enumerate(plant.input_labels) if pos not in used]
+    u_pos = [found["u"][i] for i in range(s)]
+    e_pos = [e_found[i] for i in range(s)] if e_found else []
+    y_pos = [found["y"][i] for i in range(s)]
+    for positions, labels in ((u_pos + e_pos, inputs), (y_pos, outputs)):
+        if len(set(positions)) != len(positions):
+            twice = next(p for p in positions if positions.count(p) > 1)
+            raise ValueError(
+                f"The 'plant' parameter of {owner} must give each signal one "
+                f"role; its signal '{name}.{labels[twice]}' is named twice "
+                f"(u = {[inputs[p] for p in u_pos]}, e = "
+                f"{[inputs[p] for p in e_pos] or None}, y = "
+                f"{[outputs[p] for p in y_pos]})."
+            )
+    used = set(u_pos) | set(e_pos)
+    unrouted = [lbl for pos, lbl in enumerate(inputs) if pos not in used]
     if unrouted:
         raise ValueError(
             f"The 'plant' parameter of {owner} has an input that nothing drives: "
-            f"'{name}.{unrouted[0]}' (the loop drives u[i] from the controller "
-            "and e[i] from the noise); connect it yourself with ct.interconnect."
+            f"'{name}.{unrouted[0]}' (the loop drives the controls u from the "
+            "controller and the noise inputs e from the noise; name them with "
+            "u=... and e=...), or connect it yourself with ct.interconnect."
         )
-    return PlantSignals(
-        s,
-        tuple(found["u"][i] for i in range(s)),
-        tuple(e[i] for i in range(s)) if e else None,
-        tuple(found["y"][i] for i in range(s)),
-    )
+    return PlantSignals(s, tuple(u_pos), tuple(e_pos) if e_pos else None, tuple(y_pos))
+
+
+def _span(labels: list) -> str:
+    """``u[0]..u[1]`` for indexed labels, else the list."""
+    if len(labels) > 1 and all(re.fullmatch(r".+\[\d+\]", lbl) for lbl in labels):
+        return f"{labels[0]}..{labels[-1]}"
+    return labels[0] if len(labels) == 1 else str(labels)
 
 
 def _check_no_feedthrough(plant, x, owner):
@@ -301,7 +424,15 @@ class _AffineBatch(BatchPlant):
         return np.stack([self.plant.step(*row) for row in rows]).reshape(x.shape)
 
 
-def batch_plant(plant, s: int | None = None, owner: str = "run_closed_loop"):
+def batch_plant(
+    plant,
+    s: int | None = None,
+    owner: str = "run_closed_loop",
+    *,
+    u=None,
+    y=None,
+    e=None,
+):
     """Wrap a discrete plant for the native batched simulation.
 
     Parameters
@@ -311,6 +442,9 @@ def batch_plant(plant, s: int | None = None, owner: str = "run_closed_loop"):
         The controller's number of outputs (checked against the plant's).
     owner : str
         Function name for error messages.
+    u, y, e : str or sequence of str, optional
+        The plant's names of the controls, outputs and noise inputs
+        (:func:`plant_signals`; default ``u[i]``, ``y[i]``, ``e[i]``).
 
     Returns
     -------
@@ -339,9 +473,9 @@ def batch_plant(plant, s: int | None = None, owner: str = "run_closed_loop"):
             "dualadapt.sampled_system(plant, dt)",
             f"a system with dt = {plant.dt}",
         )
-    signals = plant_signals(plant, s, owner)
-    if isinstance(plant, AffinePlant):
-        return _AffineBatch(plant, signals)
+    signals = plant_signals(plant, s, owner, u=u, y=y, e=e)
+    if isinstance(plant, AffinePlant) and signals == plant_signals(plant, s, owner):
+        return _AffineBatch(plant, signals)  # its own u, e, y order: (1) as it is
     _check_no_feedthrough(plant, np.zeros(plant.nstates), owner)
     return BatchPlant(plant, signals)
 

@@ -8,7 +8,7 @@ its ``PROBLEMS``; :data:`PROBLEMS` gathers them by name for
 
 from __future__ import annotations
 
-from .._validation import parameter_error
+from .._validation import check_choice
 from ..study.problem import Problem
 from . import astrom_helmersson, johansson, narendra_parthasarathy, paper, van_der_pol
 
@@ -48,8 +48,11 @@ def get_problem(name: str) -> Problem:
     Returns
     -------
     Problem
+
+    Raises
+    ------
+    ValueError
+        For an unknown name, with the nearest known one ("Did you mean
+        'van-der-pol'?").
     """
-    if name not in PROBLEMS:
-        known = list(PROBLEMS)
-        raise parameter_error("name", "get_problem", f"be one of {known}", name)
-    return PROBLEMS[name]
+    return PROBLEMS[check_choice(name, PROBLEMS, "name", "get_problem")]

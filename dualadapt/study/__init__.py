@@ -23,6 +23,7 @@ from .registry import (
     ALL_CONTROLLERS,
     CONTROLLERS,
     build_controller,
+    controller_applies,
     controller_names,
     register_controller,
 )
@@ -57,6 +58,7 @@ __all__ = [
     "Trial",
     "build_controller",
     "closed_loop",
+    "controller_applies",
     "controller_names",
     "draw_trial_inputs",
     "figure2_trials",

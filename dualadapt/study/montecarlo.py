@@ -21,14 +21,26 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validation import check_positive_int, parameter_error
+from .._validation import check_choice, check_positive_int, parameter_error
+from ..model.stepping import plant_signals
 from .checkpoints import Checkpoints, ResumeMismatch, fingerprint
 from .datafiles import costs_csv, write_files, write_results
 from .executors import check_scheduler, default_jobs, make_executor
 from .problem import Problem
-from .registry import CONTROLLERS, NotApplicable, build_controller, controller_names
+from .registry import (
+    CONTROLLERS,
+    build_controller,
+    controller_applies,
+    controller_names,
+)
 from .scenario import PAPER, PAPER_TABLE1, Scenario
-from .simulate import plant_stream, run_closed_loop, trial_noise, trial_streams
+from .simulate import (
+    _plant_stepper,
+    plant_stream,
+    run_closed_loop,
+    trial_noise,
+    trial_streams,
+)
 from .statistics import paired_comparison, summarise
 
 __all__ = [
@@ -36,6 +48,7 @@ __all__ = [
     "PAIRS",
     "StudyResult",
     "Table1Result",
+    "check_study",
     "default_controllers",
     "run_study",
     "run_table1",
@@ -102,7 +115,8 @@ def _simulate_trials(name, scenario, seed, trials):
         [plant_stream(trial_seed(seed, t)) for t in trials]
     )
     y_d = scenario.reference()
-    return run_closed_loop(plant, ctrl, y_d, noise, x0=x0, rng=draws).cost
+    signals = scenario.problem.signals
+    return run_closed_loop(plant, ctrl, y_d, noise, x0=x0, rng=draws, **signals).cost
 
 
 #: The numerical breakdowns a trial may end in (recorded as divergence).
@@ -307,15 +321,54 @@ def default_controllers(scenario: Scenario) -> list[str]:
     list of str
     """
     names = [*PAPER_TABLE1, "RLS-CE", "Known-model"]
-    return [n for n in names if n != "Known-model" or _applies(n, scenario)]
+    return [n for n in names if n != "Known-model" or controller_applies(n, scenario)]
 
 
-def _applies(name: str, scenario: Scenario) -> bool:
-    try:
-        build_controller(name, scenario)
-    except NotApplicable:
-        return False
-    return True
+def check_study(
+    scenario: Scenario, controllers: Sequence[str] | None = None
+) -> list[str]:
+    """Refuse a study that cannot run, before any trial runs or file is written.
+
+    Builds the problem's plant and its reference (finite, of the problem's
+    size), checks that the plant has the problem's s controls and outputs
+    (under its signal names ``u``, ``y``, ``e``), then builds each
+    controller for the scenario and checks that it fits the plant (sizes,
+    timing, dt).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controllers : sequence of str, optional
+        Registered names (:func:`~dualadapt.study.registry.controller_names`);
+        default :func:`default_controllers`, found once the plant is known
+        to fit the problem.
+
+    Returns
+    -------
+    list of str
+        The controllers checked.
+
+    Raises
+    ------
+    NotApplicable
+        For a row that cannot run on the plant (e.g. Known-model without a
+        known input-affine form).
+    ValueError, TypeError
+        Naming what does not fit: the plant's signals (and how to map
+        them), its size against the problem's s, the reference, or a
+        controller's setting.
+    """
+    problem = scenario.problem
+    owner = f"Problem '{problem.name}'"
+    plant = scenario.plant()
+    scenario.reference()  # its shape and finiteness
+    plant_signals(plant, problem.s, owner, **problem.signals)
+    if controllers is None:
+        controllers = default_controllers(scenario)
+    for name in controllers:
+        ctrl = build_controller(name, scenario)
+        _plant_stepper(plant, ctrl, owner, **problem.signals)
+    return list(controllers)
 
 
 def _run_study(
@@ -346,22 +399,20 @@ def _run_study(
     jobs = default_jobs() if jobs is None else check_positive_int(jobs, "jobs", owner)
     scheduler = check_scheduler(scheduler)
     known = controller_names()
-    if controllers is None:
-        controllers = default_controllers(scenario)
+    if controllers is None:  # the plant is checked before the rows that apply
+        controllers = check_study(scenario)
     controllers = list(controllers)
     if not controllers:
         raise parameter_error(
             "controllers", owner, "name at least one controller", controllers
         )
     for name in controllers:
-        if name not in known:
-            raise parameter_error("controllers", owner, f"be among {list(known)}", name)
+        check_choice(name, known, "controllers", owner, f"be among {list(known)}")
     if len(set(controllers)) != len(controllers):
         raise parameter_error(
             "controllers", owner, "name each controller once", controllers
         )
-    for name in controllers:  # refuse a row that cannot apply, before any trial
-        build_controller(name, scenario)
+    check_study(scenario, controllers)  # before any trial or file
 
     config = {
         "trials": trials,

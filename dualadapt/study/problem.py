@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import (
+    check_finite_reference,
     check_nonnegative_real,
     check_positive_int,
     check_positive_real,
@@ -39,7 +40,8 @@ class Problem:
         Short name (``dualadapt study NAME``).
     plant : callable
         ``plant(dt=dt, **params) -> discrete ct.NonlinearIOSystem`` with
-        inputs ``u[i]`` (optionally ``e[i]``) and outputs ``y[i]``: an
+        inputs ``u[i]`` (optionally ``e[i]``) and outputs ``y[i]``, or the
+        names that ``u``, ``y``, ``e`` give: an
         :class:`~dualadapt.AffinePlant`, a
         :func:`~dualadapt.sampled_system` or any ``ct.nlsys``. A
         module-level function, so the problem pickles to workers.
@@ -48,7 +50,7 @@ class Problem:
         y_d,0 ... y_d,n_samples-1.
     s, n, p : int
         Outputs (= inputs) of the plant, and the controllers' regressor
-        orders: n past outputs and p past inputs.
+        orders: n past outputs and p past inputs, 0 <= p <= n.
     dt : float
         Sampling period (s); 1 for problems stated per sample.
     n_steps : int
@@ -78,6 +80,11 @@ class Problem:
         chosen on seeds the reported studies do not use.
     notes : str
         What the source leaves open and how it was chosen.
+    u, y, e : str or sequence of str, optional
+        The plant's names of its controls, outputs and noise inputs, as
+        :func:`~dualadapt.closed_loop` takes them (e.g. ``u="tau"``,
+        ``y="theta"``); default ``u[i]``, ``y[i]``, ``e[i]``. A list is kept
+        as a tuple (the problem is frozen and hashable).
     """
 
     name: str
@@ -97,6 +104,9 @@ class Problem:
     settings: tuple = ()
     x0_draw: Callable | None = None
     notes: str = ""
+    u: str | tuple | None = None
+    y: str | tuple | None = None
+    e: str | tuple | None = None
 
     def __post_init__(self):
         owner = f"Problem '{self.name}'"
@@ -110,6 +120,8 @@ class Problem:
         check_positive_int(self.s, "s", owner)
         check_positive_int(self.n, "n", owner)
         check_positive_int(self.p, "p", owner, minimum=0)
+        if self.p > self.n:  # the controllers' regressor (RegressorLayout) needs it
+            raise parameter_error("p", owner, f"satisfy 0 <= p <= n = {self.n}", self.p)
         check_positive_int(self.n_steps, "n_steps", owner)
         check_positive_real(self.dt, "dt", owner)
         check_nonnegative_real(self.noise_var, "noise_var", owner)
@@ -117,6 +129,32 @@ class Problem:
             check_positive_real(self.u_max, "u_max", owner)
         if len(self.hidden) != 2:
             raise dimension_error("hidden", owner, 2, len(self.hidden))
+        for role in ("u", "y", "e"):
+            names = getattr(self, role)
+            if isinstance(names, list):
+                object.__setattr__(self, role, tuple(names))
+            names = getattr(self, role)
+            if not (
+                names is None
+                or isinstance(names, str)
+                or (isinstance(names, tuple) and all(isinstance(n, str) for n in names))
+            ):
+                raise parameter_error(
+                    role,
+                    owner,
+                    "be a signal name or a list of signal names of the plant",
+                    names,
+                    TypeError,
+                )
+
+    @property
+    def signals(self) -> dict:
+        """The plant's signal names as keywords: ``{"u": ..., "y": ..., "e": ...}``.
+
+        For :func:`~dualadapt.run_closed_loop` and
+        :func:`~dualadapt.closed_loop` (``**problem.signals``).
+        """
+        return {"u": self.u, "y": self.y, "e": self.e}
 
     @property
     def kwargs(self) -> dict:
@@ -156,7 +194,7 @@ class Problem:
             raise dimension_error(
                 "reference", f"Problem '{self.name}'", (self.s, n_samples), y_d.shape
             )
-        return y_d
+        return check_finite_reference(y_d, "reference", f"Problem '{self.name}'")
 
     def to_dict(self) -> dict:
         """Plain-dict form for ``config.json`` (functions by qualified name)."""
@@ -177,4 +215,11 @@ class Problem:
             "hidden": list(self.hidden),
             "settings": {k: v for k, v in self.settings},
             "source": self.source,
+            # the signal names only where given, so the configuration (and
+            # the fingerprint) of a problem without them is as it was
+            **{
+                role: names if isinstance(names, str) else list(names)
+                for role, names in self.signals.items()
+                if names is not None
+            },
         }

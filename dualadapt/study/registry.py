@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .._validation import parameter_error
+from .._validation import check_choice, parameter_error
 from ..control.baselines import (
     KnownModelController,
     MFACController,
@@ -34,6 +34,7 @@ __all__ = [
     "NotApplicable",
     "CONTROLLERS",
     "build_controller",
+    "controller_applies",
     "controller_names",
     "register_controller",
 ]
@@ -93,8 +94,12 @@ def build_controller(name: str, scenario: Scenario, **settings) -> PolicyIOSyste
     """
     factory = _FACTORIES.get(name)
     if factory is None:
-        raise parameter_error(
-            "controllers", "build_controller", f"be among {list(_FACTORIES)}", name
+        check_choice(
+            name,
+            _FACTORIES,
+            "controllers",
+            "build_controller",
+            f"be among {list(_FACTORIES)}",
         )
     if not settings:
         return factory(scenario)
@@ -120,6 +125,41 @@ def _idc_row(estimator: str, mode: str):
 
 class NotApplicable(ValueError):
     """A registered controller that cannot run on a study's plant."""
+
+
+def controller_applies(name: str, scenario: Scenario) -> bool:
+    """Whether the controller registered as ``name`` can run on ``scenario``.
+
+    A row such as Known-model (which needs the plant's true f and G) or the
+    one-weight gain rows (s = n = 1, p = 0) applies to some problems only;
+    its factory says so by raising :class:`NotApplicable`.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`controller_names`.
+    scenario : Scenario
+
+    Returns
+    -------
+    bool
+        False where the factory raises :class:`NotApplicable`; any other
+        error (an unknown name, a bad setting) propagates.
+
+    Examples
+    --------
+    >>> import dualadapt as da
+    >>> from dualadapt.study.registry import controller_applies
+    >>> controller_applies("Known-model", da.PAPER)
+    True
+    >>> controller_applies("Gain-CE", da.PAPER)  # the paper's plant has s = 2
+    False
+    """
+    try:
+        build_controller(name, scenario)
+    except NotApplicable:
+        return False
+    return True
 
 
 def _known_model(scenario: Scenario):

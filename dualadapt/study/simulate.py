@@ -21,7 +21,7 @@ import control as ct
 import numpy as np
 
 from .. import preset
-from .._validation import dimension_error
+from .._validation import check_finite_reference, dimension_error
 from ..control.policy import PolicyIOSystem, check_controller
 from ..model.stepping import batch_plant, output_noise_system
 from .scenario import PAPER, Scenario
@@ -204,15 +204,16 @@ def draw_trial_inputs(
     return z0, noise
 
 
-def _plant_stepper(plant, controller, owner: str):
+def _plant_stepper(plant, controller, owner: str, **signals):
     """The plant's batch stepper, once ``controller`` is known to fit it.
 
     Checks that ``controller`` is one of the package's controllers, the
-    plant (:func:`~dualadapt.model.stepping.batch_plant`: signals, sizes,
-    timing, broadcasting) and that both sample at the same dt.
+    plant (:func:`~dualadapt.model.stepping.batch_plant`: signals, under
+    the mapping ``signals`` (u=, y=, e=), sizes, timing, broadcasting) and
+    that both sample at the same dt.
     """
     check_controller(controller, owner)
-    stepper = batch_plant(plant, controller.noutputs, owner)
+    stepper = batch_plant(plant, controller.noutputs, owner, **signals)
     if not np.isclose(controller.dt, plant.dt, rtol=1e-12, atol=0):
         raise ValueError(
             f"The 'controller' parameter of {owner} must sample at the plant's "
@@ -231,16 +232,20 @@ def run_closed_loop(
     lost=None,
     *,
     rng=None,
+    u=None,
+    y=None,
+    e=None,
 ) -> Trial:
     """Simulate plant and controller natively.
 
     Parameters
     ----------
     plant : AffinePlant, SampledSystem or discrete ct.NonlinearIOSystem
-        Inputs ``u[i]`` and optionally ``e[i]``, outputs ``y[i]``, no direct
-        feedthrough. Trials are batched where its functions broadcast over
-        a leading axis (checked once against single evaluations), else run
-        one by one (:func:`dualadapt.model.stepping.batch_plant`).
+        Inputs ``u[i]`` and optionally ``e[i]``, outputs ``y[i]`` (or the
+        names that ``u``, ``y``, ``e`` give), no direct feedthrough. Trials
+        are batched where its functions broadcast over a leading axis
+        (checked once against single evaluations), else run one by one
+        (:func:`dualadapt.model.stepping.batch_plant`).
     controller : PolicyIOSystem
         Any controller of the package (its ``policy`` is stepped).
     y_d : ndarray, shape (s, T + 1)
@@ -262,13 +267,22 @@ def run_closed_loop(
         Stream(s) of the controller's initial draw when ``z0`` is None: one
         for the batch, or one per trial (see
         :func:`dualadapt.control.policy.draw_per_trial`).
+    u, y, e : str or sequence of str, optional
+        The plant's names of its controls, outputs and noise inputs, as in
+        :func:`closed_loop`.
 
     Returns
     -------
     Trial
+
+    Raises
+    ------
+    ValueError
+        For a reference ``y_d`` that is not finite (naming the first k), or
+        a plant that does not fit (:func:`closed_loop` says which).
     """
     owner = "run_closed_loop"
-    stepper = _plant_stepper(plant, controller, owner)
+    stepper = _plant_stepper(plant, controller, owner, u=u, y=y, e=e)
     noise = np.asarray(noise, dtype=float)
     s, n_steps = noise.shape[-2], noise.shape[-1]
     batch = noise.shape[:-2]
@@ -278,6 +292,7 @@ def run_closed_loop(
         )
     if y_d.shape != (s, n_steps + 1):
         raise dimension_error("y_d", owner, (s, n_steps + 1), y_d.shape)
+    check_finite_reference(y_d, "y_d", owner)
     x = stepper.initial(batch, x0)
     policy = controller.policy
     init = {} if z0 is None else {"z0": z0}
@@ -328,7 +343,13 @@ def simulate(scenario: Scenario = PAPER, seed=0) -> Trial:
     if scenario.problem.x0_draw is not None:
         x0 = x0[0]  # one trial: (nstates,)
     return run_closed_loop(
-        plant, controller, scenario.reference(), noise, x0=x0, rng=draw_seq
+        plant,
+        controller,
+        scenario.reference(),
+        noise,
+        x0=x0,
+        rng=draw_seq,
+        **scenario.problem.signals,
     )
 
 
@@ -361,7 +382,13 @@ def scenario_inputs(scenario: Scenario, seed, n_weights: int):
 
 
 def closed_loop(
-    plant: ct.NonlinearIOSystem, controller: PolicyIOSystem, name: str = "loop"
+    plant: ct.NonlinearIOSystem,
+    controller: PolicyIOSystem,
+    name: str = "loop",
+    *,
+    u=None,
+    y=None,
+    e=None,
 ) -> ct.InterconnectedSystem:
     """Interconnect a plant and a controller of this package by signal roles.
 
@@ -378,13 +405,25 @@ def closed_loop(
     ----------
     plant : ct.NonlinearIOSystem
         Discrete, inputs ``u[i]`` and optionally ``e[i]``, outputs ``y[i]``
-        and no direct feedthrough, e.g. an :class:`~dualadapt.AffinePlant`,
-        a :func:`~dualadapt.sampled_system` or your own ``ct.nlsys``.
+        (or the names ``u``, ``y``, ``e`` give) and no direct feedthrough,
+        e.g. an :class:`~dualadapt.AffinePlant`, a
+        :func:`~dualadapt.sampled_system` or your own ``ct.nlsys``.
     controller : PolicyIOSystem
         E.g. a :class:`~dualadapt.DualIDCController` (its signals may have
         any names: they are taken by position).
     name : str
         Name of the interconnected system.
+    u : str or sequence of str, optional
+        The plant's inputs that the controller drives: a label (``'tau'``,
+        for one control), the base of indexed labels (``'tau'`` for
+        ``tau[0]``, ``tau[1]``, ...) or a list of labels in the
+        controller's order. Default ``u[i]``.
+    y : str or sequence of str, optional
+        The plant's outputs the controller measures, likewise; default
+        ``y[i]``.
+    e : str or sequence of str, optional
+        The plant's noise inputs (e_{k+1} at step k), likewise; default
+        ``e[i]`` or, for a plant without them, output noise.
 
     Returns
     -------
@@ -398,13 +437,36 @@ def closed_loop(
     Raises
     ------
     ValueError
-        Naming a missing plant signal and the names found, an input nothing
-        would drive, or direct feedthrough.
+        Naming a missing plant signal, the names found and how to map it
+        (``u=``, ``y=``, ``e=``), an input nothing would drive, or direct
+        feedthrough.
     ct.ControlDimension
         If the plant's and the controller's sizes differ.
+
+    Examples
+    --------
+    A pendulum whose input is the torque ``tau`` and whose output is the
+    angle ``theta``:
+
+    >>> import control as ct
+    >>> import numpy as np
+    >>> import dualadapt as da
+    >>> pend = ct.nlsys(
+    ...     lambda t, x, u, p: np.array([x[1], -np.sin(x[0]) + u[0]]),
+    ...     lambda t, x, u, p: x[:1],
+    ...     inputs=["tau"],
+    ...     outputs=["theta"],
+    ...     states=2,
+    ...     name="pend",
+    ... )
+    >>> plant = da.sampled_system(pend, 0.05)
+    >>> ctrl = da.DualIDCController(1, 2, 0, dt=0.05, name="c")
+    >>> loop = da.closed_loop(plant, ctrl, u="tau", y="theta")
+    >>> loop.input_labels, loop.output_labels
+    (['r[0]', 'e[0]'], ['y[0]', 'u[0]'])
     """
     owner = "closed_loop"
-    stepper = _plant_stepper(plant, controller, owner)
+    stepper = _plant_stepper(plant, controller, owner, u=u, y=y, e=e)
     sig, s = stepper.signals, stepper.s
     p_in, p_out = plant.input_labels, plant.output_labels
     c_in, c_out = controller.input_labels, controller.output_labels
