@@ -387,7 +387,7 @@ def check_diagonal(
         Expected number of rows and columns.
     name, owner : str
         Parameter and owner names used in the error message.
-    sign : {"positive", "nonpositive", "any"}
+    sign : {"positive", "nonnegative", "nonpositive", "any"}
         Required sign of the diagonal elements.
     """
     eye = scaled_identity(value, size, name, owner, sign=sign)
@@ -401,6 +401,8 @@ def check_diagonal(
         raise parameter_error(
             name, owner, "be diagonal with real positive elements", arr
         )
+    if sign == "nonnegative" and np.any(diag < 0):
+        raise parameter_error(name, owner, "be diagonal with elements >= 0", arr)
     if sign == "nonpositive" and np.any(diag > 0):
         raise parameter_error(name, owner, "be diagonal with elements <= 0", arr)
     return arr

@@ -40,6 +40,31 @@ def test_known_model_law_is_the_ce_minimiser_with_true_f_and_G(rng):
         )
 
 
+@pytest.mark.parametrize("q2", [np.array([0.01, 0.05]), np.zeros(2)])
+def test_known_model_with_input_change_penalty_is_its_minimiser(rng, q2):
+    q1, qd = np.array([1.0, 2.0]), np.array([0.2, 0.05])
+    ctrl = da.KnownModelController(
+        da.paper_plant(), Q1=np.diag(q1), Q2=np.diag(q2), Q_delta=np.diag(qd)
+    )
+    assert "Q_delta = diag([0.2, 0.05])" in ctrl.summary()[1]
+    for _ in range(5):
+        y, r = rng.uniform(-1.5, 1.5, 2), rng.uniform(-1, 1, 2)
+        u_prev = rng.normal(size=2)
+        state = np.concatenate([rng.normal(size=2), u_prev])  # [x_{k-1}, u_{k-1}]
+        u = ctrl.output(0.0, state, np.concatenate([y, r]))
+        f, G = section_iv_f_G(y)
+
+        def cost(v, f=f, G=G, r=r, u_prev=u_prev):
+            e, dv = f + G @ v - r, v - u_prev
+            return e @ (q1 * e) + v @ (q2 * v) + dv @ (qd * dv)
+
+        best = minimize(
+            cost, np.zeros(2), method="Powell", options={"xtol": 1e-12, "ftol": 1e-15}
+        )
+        np.testing.assert_allclose(u, best.x, rtol=1e-6, atol=1e-6)
+        assert cost(u) <= best.fun + 1e-12 * (1 + best.fun)
+
+
 def test_known_model_clips_to_u_max():
     ctrl = da.KnownModelController(da.paper_plant(), u_max=0.5)
     y, r = np.zeros(2), np.array([3.0, -3.0])
@@ -154,6 +179,19 @@ def test_ce_law_is_the_numeric_minimiser(rng, s, n, p):
         u = rls_ce_law(theta, x, y_d, q1, q2)
         np.testing.assert_allclose(u, best.x, rtol=1e-6, atol=1e-6)
         assert cost(u) <= best.fun + 1e-12
+        # with the input-change penalty (and Q2 = 0, which it allows)
+        qd, u_prev = rng.uniform(0.05, 0.5, s), rng.normal(size=s)
+
+        def cost_d(u, Theta=Theta, x=x, y_d=y_d, qd=qd, u_prev=u_prev):
+            e, du = Theta.T @ np.concatenate([x, u, [1.0]]) - y_d, u - u_prev
+            return e @ (q1 * e) + du @ (qd * du)
+
+        best = minimize(
+            cost_d, np.zeros(s), method="Powell", options={"xtol": 1e-12, "ftol": 1e-15}
+        )
+        u = rls_ce_law(theta, x, y_d, q1, 0 * q2, qd, u_prev)
+        np.testing.assert_allclose(u, best.x, rtol=1e-6, atol=1e-6)
+        assert cost_d(u) <= best.fun + 1e-12 * (1 + best.fun)
 
 
 # -- the controller as an I/O system and natively ---------------------------
@@ -249,7 +287,9 @@ def test_tracks_the_paper_plant():
     )
     assert np.all(np.isfinite(rls.cost))
     assert 2.0 < np.median(rls.cost) < 20.0
-    assert np.all(known.cost < rls.cost)  # the true model beats RLS-CE trial by trial here
+    assert np.all(
+        known.cost < rls.cost
+    )  # the true model beats RLS-CE trial by trial here
     # after the first second the model has been learnt: small error
     late = sc.dt * np.arange(sc.n_steps) >= 1.0
     err = rls.y[..., late] - rls.y_d[..., late]
@@ -544,3 +584,18 @@ def test_known_model_answers_a_lost_sample_with_the_true_prediction():
     run = da.run_closed_loop(plant, ctrl, y_d, noise, lost=lost_at(n_steps, 6, 15, 16))
     np.testing.assert_allclose(run.u, free.u, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(run.y, free.y, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize(
+    "name", ["UKF-Dual", "EKF-HCE", "Known-model", "RLS-CE", "NN-GD-CE"]
+)
+def test_scenario_q_delta_reaches_every_row_with_the_law(name):
+    """Scenario.q_delta is Q_Delta = q_delta I of each row that solves (11);
+    0 (the paper preset) builds them without it."""
+    policy = da.build_controller(name, da.PAPER.with_(q2=0.0, q_delta=0.02)).policy
+    np.testing.assert_array_equal(policy.q_delta, [0.02, 0.02])
+    np.testing.assert_array_equal(policy.q2, [0.0, 0.0])
+    assert da.PAPER.q_delta == 0.0
+    assert da.build_controller(name, da.PAPER).policy.q_delta is None
+    with pytest.raises(ValueError, match="'Q2' parameter"):
+        da.build_controller(name, da.PAPER.with_(q2=0.0))  # Q2 = 0 needs Q_Delta

@@ -219,3 +219,128 @@ def test_help_on_the_constructor_shows_our_parameters():
     assert generic not in text  # python-control's own first line
     for cls in (da.RLSCEController, da.MRACController, da.PolicyIOSystem):
         assert cls.__init__.__doc__.startswith(f"Build a {cls.__name__}.")
+
+
+# -- the input-change penalty Q_delta ---------------------------------------
+
+
+@pytest.mark.parametrize("estimator", ["ukf", "ekf"])
+def test_zero_input_change_penalty_is_todays_controller(estimator):
+    sc = da.PAPER.with_(estimator=estimator, n_steps=40)
+    today = da.simulate(sc, seed=4)
+    for ctrl in (
+        sc.with_(q_delta=0.0).controller(),
+        da.DualIDCController(2, 1, 0, estimator=estimator, u_max=4.0, Q_delta=None),
+        da.DualIDCController(
+            2, 1, 0, estimator=estimator, u_max=4.0, Q_delta=np.zeros((2, 2))
+        ),
+    ):
+        assert ctrl.core.q_delta is None
+        z0, noise = da.draw_trial_inputs(4, 65, 2, 40, sc.noise_var)
+        trial = da.run_closed_loop(sc.plant(), ctrl, sc.reference(), noise, z0)
+        np.testing.assert_array_equal(trial.u, today.u)
+        np.testing.assert_array_equal(trial.y, today.y)
+
+
+def test_law_penalises_the_change_from_the_applied_input():
+    """u_k by (11) + Q_Delta terms, with u_{k-1} the bounded input applied."""
+    sc = da.PAPER.with_(mode="hce", u_max=0.3, n_steps=25)
+    ctrl = da.DualIDCController(
+        2, 1, 0, mode="hce", u_max=0.3, Q2=np.zeros((2, 2)), Q_delta=0.05 * np.eye(2)
+    )
+    core, seen = ctrl.core, []
+    law = core.law
+
+    def recording_law(evaluation, y_d, u_prev=None):
+        u = law(evaluation, y_d, u_prev)
+        terms = core.estimator.law_terms(evaluation, core.q4)
+        # (G' Q1 G + Q2 + Q_Delta) u = G' Q1 (y_d - f) + Q_Delta u_{k-1}, HCE
+        G, f = terms.G_hat, terms.f_hat
+        lhs = G.swapaxes(-1, -2) @ G + 0.05 * np.eye(2)
+        rhs = (G.swapaxes(-1, -2) @ (y_d - f)[..., None])[..., 0] + 0.05 * u_prev
+        free = np.linalg.solve(lhs, rhs[..., None])[..., 0]
+        np.testing.assert_allclose(u, np.clip(free, -0.3, 0.3), rtol=1e-10, atol=1e-12)
+        seen.append(np.array(u_prev, copy=True))
+        return u
+
+    object.__setattr__(core, "law", recording_law)
+    z0, noise = da.draw_trial_inputs(2, 65, 2, 25, sc.noise_var)
+    trial = da.run_closed_loop(sc.plant(), ctrl, sc.reference(), noise, z0)
+    assert np.isclose(np.abs(trial.u).max(), 0.3)  # the bound is active
+    assert len(seen) == 25
+    np.testing.assert_array_equal(seen[0], np.zeros(2))  # u_{-1} = 0
+    for k in range(1, 25):  # the applied (clipped) u_{k-1}
+        np.testing.assert_array_equal(seen[k], trial.u[:, k - 1])
+
+
+def test_q_delta_as_a_run_time_parameter():
+    sc = da.PAPER.with_(n_steps=12)
+    z0, noise = da.draw_trial_inputs(5, 65, 2, 12, sc.noise_var)
+    T = sc.dt * np.arange(12)
+    U = np.vstack([sc.reference()[:, 1:], noise])
+    outputs = []
+    for ctrl, params in (
+        (da.DualIDCController(2, 1, 0, u_max=4.0), {"Q_delta": 0.05 * np.eye(2)}),
+        (da.DualIDCController(2, 1, 0, u_max=4.0, Q_delta=0.05 * np.eye(2)), {}),
+    ):
+        x0 = np.concatenate([np.zeros(2), ctrl.initial_state(z0=z0)])
+        loop = da.closed_loop(sc.plant(), ctrl)
+        resp = ct.input_output_response(loop, T, U, x0, params=params)
+        outputs.append(resp.outputs)
+    np.testing.assert_array_equal(outputs[0], outputs[1])
+    plain = ct_trial(sc, seed=5)[0].outputs  # the same trial without it
+    assert not np.allclose(plain[2:], outputs[0][2:], rtol=1e-3)
+    core = da.DualIDCController(2, 1, 0, Q2=0.0 * np.eye(2), Q_delta=0.01 * np.eye(2))
+    np.testing.assert_array_equal(
+        core.core.with_params(Q_delta=0.1 * np.eye(2)).q_delta, [0.1, 0.1]
+    )
+    with pytest.raises(ValueError, match="'Q2' parameter .* real positive"):
+        core.core.with_params(Q_delta=None)  # Q2 = 0 needs the penalty
+    assert core.core.with_params(mode="hce").q_delta is core.core.q_delta
+    assert "Q_delta = 0.01 I" in core.summary()[1]
+
+
+def settled_offset(trial, settled=25):
+    """Mean of sign(y_d) (y_d - y) over the settled samples of the second half.
+
+    The reference (+-1 cm, switching every 50 samples) is flat for the
+    ``settled`` samples k before each switch of y_d,k+1 and at the end.
+    """
+    y_d, T = trial.y_d, trial.y_d.shape[-1]
+    moves = np.flatnonzero(np.abs(np.diff(y_d[0])) > 0.05)
+    starts = moves[np.concatenate([[True], np.diff(moves) > 1])]
+    ends = [e for e in [*starts.tolist(), T] if e - settled >= T // 2]
+    idx = np.concatenate([np.arange(e - settled, e) for e in ends])
+    assert idx.size >= 3 * settled
+    return np.mean((np.sign(y_d) * (y_d - trial.y))[..., idx], axis=(-2, -1))
+
+
+def test_q2_offset_on_the_quadruple_tank_goes_with_q2_zero():
+    """Q2 > 0 leaves the levels short of +-1 cm (Q2 u* / one-step gain, about
+    0.02-0.03 cm at the paper's Q2 = 0.01 I and the 0.4 V the levels need);
+    Q2 = 0 with Q_Delta = 0.01 I regularising instead removes it.
+
+    At output-noise variance 1e-6, where the Q2 offset stands out from the
+    one the noise causes (docs/reproduction.md, "The input-change penalty
+    Q_Delta"); 4 trials of UKF-Dual, the trials of run_study (seed 0).
+    """
+    problem = da.problems.get_problem("quadruple-tank-min-phase")
+    offsets = {}
+    for label, changes in {
+        "Q2": {"q2": 0.01},
+        "Q_delta": {"q2": 0.0, "q_delta": 0.01},
+    }.items():
+        sc = da.Scenario.for_problem(problem, noise_var=1e-6, r=1e-6, **changes)
+        plant, ctrl = sc.plant(), sc.controller()
+        seeds = [da.study.trial_seed(0, t) for t in range(4)]
+        streams = [da.trial_streams(q) for q in seeds]
+        noise = np.array(
+            [da.trial_noise(ns, 2, sc.n_steps, sc.noise_var) for ns, _ in streams]
+        )
+        x0 = sc.initial_plant_state([da.study.plant_stream(q) for q in seeds])
+        trial = da.run_closed_loop(
+            plant, ctrl, sc.reference(), noise, x0=x0, rng=[d for _, d in streams]
+        )
+        offsets[label] = settled_offset(trial)
+    assert np.all(offsets["Q2"] > 0.015)  # short of the reference
+    assert np.all(np.abs(offsets["Q_delta"]) < 0.2 * offsets["Q2"].min())

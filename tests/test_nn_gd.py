@@ -115,6 +115,25 @@ def test_gradient_step_and_law_follow_the_equations(rng, eta, mu):
         np.testing.assert_array_equal(new.u_prev, u)
 
 
+def test_law_with_input_change_penalty_follows_the_equation(rng):
+    """u = (G' Q1 G + Q2 + Q_Delta)^{-1} (G' Q1 (y_d - f) + Q_Delta u_{k-1})."""
+    s, lf, lg = 2, 3, 2
+    q1, qd = np.array([1.0, 2.0]), np.array([0.3, 0.1])
+    ctrl = small_controller(Q1=np.diag(q1), Q2=np.zeros((2, 2)), Q_delta=np.diag(qd))
+    assert "Q_delta = diag([0.3, 0.1])" in ctrl.summary()[1]
+    pol = ctrl.policy
+    z = rng.uniform(-1.0, 1.0, ctrl.n_weights)
+    x_prev, u1 = rng.normal(size=3 * s), rng.normal(size=s)
+    y, y_d = rng.normal(size=s), rng.normal(size=s)
+    u, new, _ = pol.advance(
+        NNGDState(z, x_prev, u1, 4, np.zeros(1), np.zeros(())), y, y_d
+    )
+    f, G = hand_networks(new.z, new.x_prev, s, lf, lg)
+    Q1, Qd = np.diag(q1), np.diag(qd)
+    expected = np.linalg.solve(G.T @ Q1 @ G + Qd, G.T @ Q1 @ (y_d - f) + Qd @ u1)
+    np.testing.assert_allclose(u, expected, rtol=1e-10)
+
+
 def test_first_step_does_not_learn_and_u_max_bounds(rng):
     ctrl = NNGDCEController(1, u_max=0.5)
     pol = ctrl.policy

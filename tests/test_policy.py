@@ -284,12 +284,15 @@ def test_a_user_policy_that_keeps_its_output_in_its_state():
 
 def test_params_declares_the_run_time_parameters_with_their_built_values():
     ctrl = da.DualIDCController(2, 1, 0, mode="hce", u_max=4.0)
-    assert list(ctrl.params) == ["mode", "Q3", "u_max"]
+    assert list(ctrl.params) == ["mode", "Q3", "u_max", "Q_delta"]
     assert [p.value for p in (ctrl.params["mode"], ctrl.params["u_max"])] == [
         "hce",
         4.0,
     ]
     np.testing.assert_array_equal(ctrl.params["Q3"].value, -np.eye(2))
+    assert ctrl.params["Q_delta"].value is None  # no input-change penalty
+    smooth = da.DualIDCController(2, 1, 0, Q2=0.0, Q_delta=0.01)
+    np.testing.assert_array_equal(smooth.params["Q_delta"].value, 0.01 * np.eye(2))
     assert repr(ctrl.params["mode"]) == "built('hce')"
     assert list(da.RLSCEController(2, u_max=2.0).params) == ["u_max"]
     assert da.RLSCEController(2, u_max=2.0).params["u_max"].value == 2.0

@@ -33,7 +33,13 @@ from ..estimation.unscented import UTWeights
 from ..model.basis import rbf_approximator
 from ..model.networks import NetworkLayout
 from ..model.nominal import NominalModel
-from .idc import MODES, q3_for_mode, solve_law, validate_weighting
+from .idc import (
+    MODES,
+    check_input_change,
+    q3_for_mode,
+    solve_law,
+    validate_weighting,
+)
 from .lost_samples import is_lost, regressor_holds_substitute, substitute_lost
 from .policy import (
     Diagnostics,
@@ -176,6 +182,10 @@ class IDCCore:
         Actuator bound ``|u_i| <= u_max`` applied after the law.
     z0_center : float
         Prior mean of the weights (0 in the paper preset).
+    q_delta : ndarray, shape (s,), or None
+        Diagonal of the input-change weight Q_Delta: the law also penalises
+        u_k - u_{k-1}, with u_{k-1} the applied input of the state's
+        ``u_prev`` (:func:`~dualadapt.idc_solve`). None: the law (11).
     """
 
     layout: NetworkLayout
@@ -187,9 +197,10 @@ class IDCCore:
     z0_bound: float = preset.Z0_BOUND
     u_max: float | None = None
     z0_center: float = 0.0
+    q_delta: np.ndarray | None = None
 
     #: python-control ``params`` that may change at simulation time.
-    param_names = ("mode", "Q3", "u_max")
+    param_names = ("mode", "Q3", "u_max", "Q_delta")
 
     @property
     def s(self) -> int:
@@ -205,7 +216,13 @@ class IDCCore:
             (m for m in MODES if np.array_equal(q3_for_mode(m, Q1, "IDCCore"), Q3)),
             None,
         )
-        return {"mode": mode, "Q3": Q3, "u_max": self.u_max}
+        q_delta = self.q_delta
+        return {
+            "mode": mode,
+            "Q3": Q3,
+            "u_max": self.u_max,
+            "Q_delta": None if q_delta is None else np.diag(q_delta),
+        }
 
     @property
     def state_type(self) -> type:
@@ -228,10 +245,11 @@ class IDCCore:
             StateField("substituted", ()),
         )
 
-    def with_params(self, mode=None, Q3=None, u_max=_KEEP) -> IDCCore:
-        """A copy with Q3 (from ``mode`` or given) and/or ``u_max`` changed.
+    def with_params(self, mode=None, Q3=None, u_max=_KEEP, Q_delta=_KEEP) -> IDCCore:
+        """A copy with Q3 (from ``mode`` or given), ``u_max``, ``Q_delta`` changed.
 
-        ``u_max=None`` removes the bound; leaving it out keeps it.
+        ``u_max=None`` removes the bound and ``Q_delta=None`` the
+        input-change penalty; leaving either out keeps it.
 
         Parameters
         ----------
@@ -241,6 +259,9 @@ class IDCCore:
             Diagonal Q3 of (6), -Q1 <= Q3 <= 0; overrides ``mode``.
         u_max : float or None, optional
             New actuator bound ``|u_i| <= u_max``; None: no bound.
+        Q_delta : float or array_like, shape (s, s), or None, optional
+            New diagonal input-change weight >= 0; None: none (refused
+            where Q2 has a zero element, which only Q_delta kept valid).
 
         Returns
         -------
@@ -248,11 +269,15 @@ class IDCCore:
         """
         owner = "DualIDCController (params)"
         changes = {}
-        if mode is not None or Q3 is not None:
+        q_delta = self.q_delta
+        if Q_delta is not _KEEP:
+            q_delta = changes["q_delta"] = check_input_change(Q_delta, self.s, owner)
+        if mode is not None or Q3 is not None or Q_delta is not _KEEP:
             Q1 = np.diag(self.q1)
-            Q3 = q3_for_mode(mode, Q1, owner) if Q3 is None else Q3
+            if Q3 is None:
+                Q3 = np.diag(self.q3) if mode is None else q3_for_mode(mode, Q1, owner)
             _, _, changes["q3"] = validate_weighting(
-                Q1, np.diag(self.q2), Q3, self.s, owner
+                Q1, np.diag(self.q2), Q3, self.s, owner, q_delta=q_delta
             )
         if u_max is not _KEEP:
             changes["u_max"] = check_input_bound(u_max, owner)
@@ -292,7 +317,7 @@ class IDCCore:
         """
         return self.estimator.correct(z, P, evaluation, u_prev, y)
 
-    def law(self, evaluation, y_d) -> np.ndarray:
+    def law(self, evaluation, y_d, u_prev=None) -> np.ndarray:
         """u_k of (11) (or its linearised analogue), bounded by ``u_max``.
 
         Parameters
@@ -301,13 +326,17 @@ class IDCCore:
             :meth:`evaluate` of (z_{k+1|k}, P_{k+1|k}) at the regressor x_k.
         y_d : ndarray, shape (..., s)
             Reference y_d,k+1.
+        u_prev : ndarray, shape (..., s), optional
+            The applied input u_{k-1}, which the input-change penalty
+            ``q_delta`` measures u_k from; needed only with it.
 
         Returns
         -------
         ndarray, shape (..., s)
         """
         terms = self.estimator.law_terms(evaluation, self.q4)
-        return bound_input(solve_law(terms, y_d, self.q1, self.q2), self.u_max)
+        u = solve_law(terms, y_d, self.q1, self.q2, self.q_delta, u_prev)  # (11)
+        return bound_input(u, self.u_max)
 
     @cached_property
     def q4(self) -> np.ndarray:
@@ -381,7 +410,7 @@ class IDCCore:
             n = self.layout.regressor.n
             substituted = regressor_holds_substitute(substituted, lost, n)
         evaluation, P, repaired = self.evaluate(z, P, x)
-        u = self.law(evaluation, y_d)
+        u = self.law(evaluation, y_d, u_prev)  # u_prev: the applied u_{k-1}
         return StepResult(u, z, P, x, evaluation, info, lost, repaired, substituted)
 
     def initial_weights(self, batch: tuple = (), rng=None) -> np.ndarray:
@@ -571,6 +600,13 @@ class DualIDCController(PolicyIOSystem):
     Q1, Q2, Q3 : float or array_like, shape (s, s), optional
         Diagonal weighting matrices of (6); defaults Q1 = I, Q2 = 0.01 I. A
         real number c stands for c I, here and for R, Q_rho and P0.
+    Q_delta : float or array_like, shape (s, s), optional
+        Diagonal weight >= 0 of the input change: the law minimises (6)
+        plus (u_k - u_{k-1})' Q_delta (u_k - u_{k-1}), u_{k-1} the applied
+        input (ours, not the paper's; :func:`~dualadapt.idc_solve` derives
+        the law). Q2 may then be 0 where Q_delta is positive, which removes
+        the steady tracking offset that Q2 causes. Default None (or 0): no
+        such term, the law (11) exactly.
     R : float or array_like, shape (s, s), optional
         Output-noise covariance R_eps (default 0.0015 I).
     Q_rho : float or array_like, shape (N, N), optional
@@ -633,8 +669,9 @@ class DualIDCController(PolicyIOSystem):
     Start it from :meth:`initial_state`: a zero state (python-control's
     default ``X0``) has P = 0 and is refused at the first step.
 
-    python-control ``params`` at simulation time: ``mode``, ``Q3`` and
-    ``u_max`` (``ct.input_output_response(..., params={"mode": "hce"})``).
+    python-control ``params`` at simulation time: ``mode``, ``Q3``,
+    ``u_max`` and ``Q_delta`` (``ct.input_output_response(...,
+    params={"mode": "hce"})``).
 
     python-control evaluates output functions several times per step (its
     fixed-point search over the interconnection); results are memoised per
@@ -668,6 +705,7 @@ class DualIDCController(PolicyIOSystem):
         Q1=None,
         Q2=None,
         Q3=None,
+        Q_delta=None,
         R=None,
         Q_rho=None,
         P0=None,
@@ -699,7 +737,8 @@ class DualIDCController(PolicyIOSystem):
         self.mode = mode
         Q2 = preset.Q2 * np.eye(s) if Q2 is None else Q2
         Q3 = Q3m if Q3 is None else Q3
-        q1, q2, q3 = validate_weighting(Q1, Q2, Q3, s, owner)
+        q_delta = check_input_change(Q_delta, s, owner)
+        q1, q2, q3 = validate_weighting(Q1, Q2, Q3, s, owner, q_delta=q_delta)
         R = check_covariance(preset.R * np.eye(s) if R is None else R, s, "R", owner)
         Q_rho = preset.Q_RHO * np.eye(N) if Q_rho is None else Q_rho
         Q_rho = check_covariance(Q_rho, N, "Q_rho", owner, definite=False)
@@ -726,6 +765,7 @@ class DualIDCController(PolicyIOSystem):
             float(z0_bound),
             u_max,
             z0_center,
+            q_delta,
         )
         super().__init__(
             self.core,
@@ -750,10 +790,12 @@ class DualIDCController(PolicyIOSystem):
             (m for m, f in MODES.items() if np.array_equal(core.q3, -f * core.q1)),
             "custom Q3",
         )
+        q_delta = core.q_delta
         return [
             f"s = {lay.s}, n = {lay.n}, p = {lay.p}, {lay.summary()}",
             f"estimator {est.name}, mode {mode}: Q1 = {short_form(core.q1)}, "
-            f"Q2 = {short_form(core.q2)}, Q3 = {short_form(core.q3)}",
+            f"Q2 = {short_form(core.q2)}, Q3 = {short_form(core.q3)}"
+            + ("" if q_delta is None else f", Q_delta = {short_form(q_delta)}"),
             f"R = {short_form(est.R)}, Q_rho = {short_form(est.Q_rho)}, "
             f"P0 = {short_form(core.P0)}, u_max = {short_form(core.u_max)}",
         ] + (

@@ -9,8 +9,12 @@ with y_hat = f_hat + G_hat u (7) and P_yy(u) from (9) gives
     u = (G' Q1 G + Q2 + N_GG)^{-1} (G' Q1 (y_d - f) - kappa_Gf)     (11)
 
 where kappa_Gf (12) and N_GG (13) are UT sums over the sigma points and
-Q4 = Q1 + Q3. The EKF analogue replaces the sigma-point sums by the
-linearised covariance P_yy(u) = R + H(u) P H(u)', H(u) = A + sum_j u_j C_j
+Q4 = Q1 + Q3. An optional penalty on the input change (ours, not the
+paper's), J + (u - u_{k-1})' Q_Delta (u - u_{k-1}), adds Q_Delta to the
+matrix and Q_Delta u_{k-1} to the right-hand side (:func:`idc_solve`
+derives it); with Q_Delta = 0 or None the law is (11) exactly. The EKF
+analogue replaces the sigma-point sums by the linearised covariance
+P_yy(u) = R + H(u) P H(u)', H(u) = A + sum_j u_j C_j
 (docs/reproduction.md derives it). Every estimator hands the law the same
 :class:`LawTerms`, and both end in :func:`idc_solve`. The
 weighting matrices are diagonal, so they are carried as
@@ -32,6 +36,7 @@ __all__ = [
     "MODES",
     "LawTerms",
     "ce_weighting",
+    "check_input_change",
     "idc_solve",
     "linearised_control_law",
     "linearised_law_terms",
@@ -65,11 +70,13 @@ def q3_for_mode(mode: str, Q1: np.ndarray, owner: str = "q3_for_mode") -> np.nda
     return -MODES[mode] * np.asarray(Q1, float)
 
 
-def validate_weighting(Q1, Q2, Q3, s: int, owner: str):
+def validate_weighting(Q1, Q2, Q3, s: int, owner: str, *, q_delta=None):
     """Check Q1, Q2, Q3 as Section III requires and return their diagonals.
 
     Q1, Q2 diagonal with real positive elements; Q3 diagonal with
-    -Q1 <= Q3 <= 0 element-wise.
+    -Q1 <= Q3 <= 0 element-wise. With an input-change penalty ``q_delta``
+    (:func:`check_input_change`), Q2 may be 0 where Q_Delta is positive: the
+    law's matrix G' Q1 G + Q2 + Q_Delta + N_GG stays positive definite.
 
     Parameters
     ----------
@@ -77,13 +84,22 @@ def validate_weighting(Q1, Q2, Q3, s: int, owner: str):
     s : int
     owner : str
         Class name for error messages.
+    q_delta : ndarray, shape (s,), optional
+        Diagonal of Q_Delta (None: no input-change penalty).
 
     Returns
     -------
     q1, q2, q3 : ndarray, shape (s,)
     """
     Q1 = check_diagonal(Q1, s, "Q1", owner)
-    Q2 = check_diagonal(Q2, s, "Q2", owner)
+    if q_delta is None:
+        Q2 = check_diagonal(Q2, s, "Q2", owner)
+    else:
+        Q2 = check_diagonal(Q2, s, "Q2", owner, sign="nonnegative")
+        if np.any(np.diag(Q2) + q_delta <= 0):
+            raise parameter_error(
+                "Q2", owner, "be positive where Q_delta is 0 (Q2 + Q_delta > 0)", Q2
+            )
     Q3 = check_diagonal(Q3, s, "Q3", owner, sign="any")
     q1, q3 = np.diag(Q1), np.diag(Q3)
     if np.any(q3 > 0) or np.any(q3 < -q1):
@@ -91,7 +107,29 @@ def validate_weighting(Q1, Q2, Q3, s: int, owner: str):
     return q1, np.diag(Q2), q3
 
 
-def ce_weighting(Q1, Q2, s: int, owner: str):
+def check_input_change(Q_delta, s: int, owner: str) -> np.ndarray | None:
+    """Diagonal of the input-change weight Q_Delta, or None for no penalty.
+
+    Parameters
+    ----------
+    Q_delta : float or array_like, shape (s, s), or None
+        Diagonal with elements >= 0 (a real number c: c I); None or zero: no
+        penalty, and the law is (11) exactly.
+    s : int
+    owner : str
+        Class name for error messages.
+
+    Returns
+    -------
+    q_delta : ndarray, shape (s,), or None
+    """
+    if Q_delta is None:
+        return None
+    q_delta = np.diag(check_diagonal(Q_delta, s, "Q_delta", owner, sign="nonnegative"))
+    return q_delta if q_delta.any() else None
+
+
+def ce_weighting(Q1, Q2, s: int, owner: str, *, q_delta=None):
     """q1, q2 of a certainty-equivalence law; defaults Q1 = I, Q2 = 0.01 I.
 
     Parameters
@@ -101,6 +139,9 @@ def ce_weighting(Q1, Q2, s: int, owner: str):
     s : int
     owner : str
         Class name for error messages.
+    q_delta : ndarray, shape (s,), optional
+        Diagonal of the input-change weight (:func:`check_input_change`):
+        where it is positive, Q2 may be 0.
 
     Returns
     -------
@@ -109,7 +150,7 @@ def ce_weighting(Q1, Q2, s: int, owner: str):
     Q1 = preset.Q1 * np.eye(s) if Q1 is None else Q1
     Q2 = preset.Q2 * np.eye(s) if Q2 is None else Q2
     Q1 = check_diagonal(Q1, s, "Q1", owner)
-    q1, q2, _ = validate_weighting(Q1, Q2, -Q1, s, owner)
+    q1, q2, _ = validate_weighting(Q1, Q2, -Q1, s, owner, q_delta=q_delta)
     return q1, q2
 
 
@@ -134,7 +175,7 @@ class LawTerms(NamedTuple):
     kappa_gf: np.ndarray | None = None
 
 
-def solve_law(terms: LawTerms, y_d, q1, q2) -> np.ndarray:
+def solve_law(terms: LawTerms, y_d, q1, q2, q_delta=None, u_prev=None) -> np.ndarray:
     """u_k of (11) from an estimator's :class:`LawTerms`.
 
     Parameters
@@ -144,16 +185,33 @@ def solve_law(terms: LawTerms, y_d, q1, q2) -> np.ndarray:
         y_d,k+1.
     q1, q2 : ndarray, shape (s,)
         Diagonals of Q1, Q2.
+    q_delta : ndarray, shape (s,), optional
+        Diagonal of the input-change weight Q_Delta (:func:`idc_solve`);
+        None or 0: (11) exactly.
+    u_prev : ndarray, shape (..., s), optional
+        The applied input u_{k-1}; needed with a nonzero ``q_delta``.
 
     Returns
     -------
     u : ndarray, shape (..., s)
     """
-    return idc_solve(terms.f_hat, terms.G_hat, y_d, q1, q2, terms.N_gg, terms.kappa_gf)
+    return idc_solve(
+        terms.f_hat,
+        terms.G_hat,
+        y_d,
+        q1,
+        q2,
+        terms.N_gg,
+        terms.kappa_gf,
+        q_delta=q_delta,
+        u_prev=u_prev,
+    )
 
 
-def idc_solve(f_hat, G_hat, y_d, q1, q2, N_gg=None, kappa_gf=None) -> np.ndarray:
-    """Solve (11) for u given its terms.
+def idc_solve(
+    f_hat, G_hat, y_d, q1, q2, N_gg=None, kappa_gf=None, *, q_delta=None, u_prev=None
+) -> np.ndarray:
+    r"""Solve (11) for u given its terms, with an optional input-change penalty.
 
     Parameters
     ----------
@@ -167,10 +225,58 @@ def idc_solve(f_hat, G_hat, y_d, q1, q2, N_gg=None, kappa_gf=None) -> np.ndarray
         (13); None for the HCE law (Q4 = 0).
     kappa_gf : ndarray, shape (..., s), optional
         (12); None for the HCE law.
+    q_delta : ndarray, shape (s,), optional
+        Diagonal of Q_Delta >= 0, the weight of the input change (ours, not
+        the paper's); None or all zero: the law is (11), bit for bit.
+    u_prev : ndarray, shape (..., s), optional
+        The applied (bounded) input u_{k-1}; required with a nonzero
+        ``q_delta``.
 
     Returns
     -------
     u : ndarray, shape (..., s)
+
+    Raises
+    ------
+    ct.ControlArgument
+        If ``q_delta`` is nonzero and ``u_prev`` is not given.
+
+    Notes
+    -----
+    The one-step cost (14) plus a penalty on the input change,
+
+    .. math::
+
+        J_\Delta = (\hat y - y_d)^T Q_1 (\hat y - y_d)
+            + \mathrm{tr}(Q_4 P_{yy}(u)) + u^T Q_2 u
+            + (u - u_{k-1})^T Q_\Delta (u - u_{k-1}),
+
+    with :math:`\hat y = \hat f + \hat G u` (7) and, from (9) and (10),
+    :math:`\mathrm{tr}(Q_4 P_{yy}(u)) = \mathrm{tr}(Q_4 R)
+    + \sum_i W_{c(i)} (D_F(i) + D_G(i) u)^T Q_4 (D_F(i) + D_G(i) u)
+    = c + 2 u^T \kappa_{Gf} + u^T N_{GG} u` by (12), (13), has the gradient
+
+    .. math::
+
+        \frac{\partial J_\Delta}{\partial u}
+            = 2 \hat G^T Q_1 (\hat f + \hat G u - y_d) + 2 \kappa_{Gf}
+            + 2 N_{GG} u + 2 Q_2 u + 2 Q_\Delta (u - u_{k-1}),
+
+    zero at
+
+    .. math::
+
+        u_k = (\hat G^T Q_1 \hat G + Q_2 + Q_\Delta + N_{GG})^{-1}
+            (\hat G^T Q_1 (y_d - \hat f) - \kappa_{Gf} + Q_\Delta u_{k-1}),
+
+    (11) with Q_Delta added to the matrix and Q_Delta u_{k-1} to the
+    right-hand side. The Hessian is twice the matrix, positive definite when
+    Q2 + Q_Delta > 0 (N_GG is positive semidefinite): Q2 = 0 is allowed
+    where Q_Delta > 0. At a steady input u = u_{k-1} the Q_Delta terms
+    cancel, so the steady state is that of (11) with the same Q2: the
+    penalty smooths the input, and it is Q2 = 0 that removes Q2's offset.
+    The EKF's linearised law and the certainty-equivalence laws (N_GG =
+    kappa_Gf = 0) take the same two terms.
     """
     GtQ1 = G_hat.swapaxes(-1, -2) * q1  # G' Q1
     lhs = GtQ1 @ G_hat  # G' Q1 G + Q2, Q2 added to the diagonal in place
@@ -180,6 +286,17 @@ def idc_solve(f_hat, G_hat, y_d, q1, q2, N_gg=None, kappa_gf=None) -> np.ndarray
     if N_gg is not None:
         lhs += N_gg
         rhs -= kappa_gf
+    if q_delta is not None and q_delta.any():  # Q_Delta = 0 leaves (11) as it is
+        if u_prev is None:
+            raise parameter_error(
+                "u_prev",
+                "idc_solve",
+                "be given with a nonzero q_delta",
+                u_prev,
+                TypeError,
+            )
+        lhs.reshape(*lhs.shape[:-2], s * s)[..., :: s + 1] += q_delta  # + Q_Delta
+        rhs = rhs + q_delta * u_prev  # + Q_Delta u_{k-1}
     return solve(lhs, rhs[..., :, None])[..., 0]  # (11)
 
 
@@ -243,7 +360,9 @@ def ut_law_terms(F, G, q4, weights: UTWeights) -> LawTerms:
     return LawTerms(f_hat, G_hat, N_gg, kappa_gf)
 
 
-def ut_control_law(F, G, y_d, q1, q2, q3, weights: UTWeights) -> np.ndarray:
+def ut_control_law(
+    F, G, y_d, q1, q2, q3, weights: UTWeights, q_delta=None, u_prev=None
+) -> np.ndarray:
     """The IDC law of Theorem 1 from sigma-point network outputs.
 
     Parameters
@@ -255,14 +374,21 @@ def ut_control_law(F, G, y_d, q1, q2, q3, weights: UTWeights) -> np.ndarray:
     q1, q2, q3 : ndarray, shape (s,)
         Diagonals of Q1, Q2, Q3.
     weights : UTWeights
+    q_delta : ndarray, shape (s,), optional
+        Diagonal of the input-change weight Q_Delta (:func:`idc_solve`);
+        None or 0: (11) exactly.
+    u_prev : ndarray, shape (..., s), optional
+        The applied input u_{k-1}; needed with a nonzero ``q_delta``.
 
     Returns
     -------
     u : ndarray, shape (..., s)
-        u_k of (11).
+        u_k of (11) (with Q_Delta: the minimiser of (14) plus
+        (u - u_{k-1})' Q_Delta (u - u_{k-1})).
     """
     q4 = q1 + q3  # Q4 = Q1 + Q3
-    return solve_law(ut_law_terms(F, G, q4, weights), y_d, q1, q2)  # (11)
+    terms = ut_law_terms(F, G, q4, weights)  # (8), (12), (13)
+    return solve_law(terms, y_d, q1, q2, q_delta, u_prev)  # (11)
 
 
 def linearised_law_terms(f, G, A, C, P, q4) -> LawTerms:
@@ -302,11 +428,15 @@ def linearised_law_terms(f, G, A, C, P, q4) -> LawTerms:
     return LawTerms(f, G, 0.5 * (N_gg + N_gg.swapaxes(-1, -2)), kappa_gf)
 
 
-def linearised_control_law(f, G, A, C, P, y_d, q1, q2, q3) -> np.ndarray:
+def linearised_control_law(
+    f, G, A, C, P, y_d, q1, q2, q3, q_delta=None, u_prev=None
+) -> np.ndarray:
     """The IDC law with the EKF's linearised output covariance.
 
     u = (G' Q1 G + Q2 + N)^{-1} (G' Q1 (y_d - f) - kappa), with N, kappa
-    from :func:`linearised_law_terms`; the same solve as (11).
+    from :func:`linearised_law_terms`; the same solve as (11). With an
+    input-change weight, u = (G' Q1 G + Q2 + Q_Delta + N)^{-1} (G' Q1 (y_d -
+    f) - kappa + Q_Delta u_{k-1}) (:func:`idc_solve` derives it).
 
     Parameters
     ----------
@@ -317,10 +447,15 @@ def linearised_control_law(f, G, A, C, P, y_d, q1, q2, q3) -> np.ndarray:
         As in :func:`linearised_law_terms`.
     y_d : ndarray, shape (..., s)
     q1, q2, q3 : ndarray, shape (s,)
+    q_delta : ndarray, shape (s,), optional
+        Diagonal of Q_Delta; None or 0: no input-change penalty.
+    u_prev : ndarray, shape (..., s), optional
+        The applied input u_{k-1}; needed with a nonzero ``q_delta``.
 
     Returns
     -------
     u : ndarray, shape (..., s)
     """
     q4 = q1 + q3  # Q4 = Q1 + Q3
-    return solve_law(linearised_law_terms(f, G, A, C, P, q4), y_d, q1, q2)
+    terms = linearised_law_terms(f, G, A, C, P, q4)
+    return solve_law(terms, y_d, q1, q2, q_delta, u_prev)

@@ -172,7 +172,11 @@ def _known_model(scenario: Scenario):
             f"{type(plant).__name__}, so it has no true f and G to give the law."
         )
     return KnownModelController(
-        plant, Q1=scenario.q1 * eye, Q2=scenario.q2 * eye, u_max=scenario.u_max
+        plant,
+        Q1=scenario.q1 * eye,
+        Q2=scenario.q2 * eye,
+        Q_delta=scenario.input_change_weight(),
+        u_max=scenario.u_max,
     )
 
 
@@ -184,6 +188,7 @@ def _rls_ce(scenario: Scenario):
         scenario.problem.p,
         Q1=scenario.q1 * eye,
         Q2=scenario.q2 * eye,
+        Q_delta=scenario.input_change_weight(),
         R=scenario.r * eye,
         u_max=scenario.u_max,
         dt=scenario.dt,
@@ -214,6 +219,7 @@ def _nn_gd_ce(scenario: Scenario, **settings):
         hidden_g=scenario.hidden_g,
         Q1=scenario.q1 * eye,
         Q2=scenario.q2 * eye,
+        Q_delta=scenario.input_change_weight(),
         z0_bound=scenario.z0_bound,
         u_max=scenario.u_max,
         dt=scenario.dt,

@@ -108,6 +108,10 @@ class Scenario:
         Actuator bound ``|u_i| <= u_max`` (4 in the paper scenario).
     q1, q2, r, q_rho, p0 : float
         Q1 = q1 I, Q2 = q2 I, R = r I, Q_rho = q_rho I, P0 = p0 I.
+    q_delta : float
+        Q_Delta = q_delta I, the weight of the input change (u_k - u_{k-1})
+        in the law's cost (ours; 0 in the paper preset: no such term). With
+        q_delta > 0, q2 may be 0.
     hidden_f, hidden_g : int
         Hidden units of the networks.
     z0_bound : float
@@ -126,6 +130,7 @@ class Scenario:
     u_max: float | None = preset.U_MAX
     q1: float = preset.Q1
     q2: float = preset.Q2
+    q_delta: float = 0.0
     r: float = preset.R
     q_rho: float = preset.Q_RHO
     p0: float = preset.P0
@@ -234,6 +239,7 @@ class Scenario:
             Q1=Q1,
             Q2=self.q2 * np.eye(s),
             Q3=Q3,
+            Q_delta=self.input_change_weight(),
             R=self.r * np.eye(s),
             Q_rho=self.q_rho * np.eye(N),
             P0=self.p0 * np.eye(N),
@@ -244,6 +250,15 @@ class Scenario:
             name=name,
             z0_bound=self.z0_bound,
         )
+
+    def input_change_weight(self) -> np.ndarray | None:
+        """Q_Delta = q_delta I for a controller's ``Q_delta``; None when 0.
+
+        Returns
+        -------
+        ndarray, shape (s, s), or None
+        """
+        return self.q_delta * np.eye(self.s) if self.q_delta else None
 
     def reference(self) -> np.ndarray:
         """y_d_0 ... y_d_{n_steps}, shape (s, n_steps + 1) (one sample ahead)."""

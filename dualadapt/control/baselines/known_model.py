@@ -17,7 +17,7 @@ import numpy as np
 from ..._validation import parameter_error, short_form
 from ...model.affine import affine_output
 from ...model.plants import AffinePlant
-from ..idc import ce_weighting, idc_solve
+from ..idc import ce_weighting, check_input_change, idc_solve
 from ..lost_samples import is_lost, substitute_lost
 from ..policy import (
     Diagnostics,
@@ -57,12 +57,15 @@ class KnownModelPolicy:
     q1, q2 : ndarray, shape (s,)
         Diagonals of Q1, Q2.
     u_max : float or None
+    q_delta : ndarray, shape (s,), or None
+        Diagonal of the input-change weight Q_Delta (None: none).
     """
 
     plant: AffinePlant
     q1: np.ndarray
     q2: np.ndarray
     u_max: float | None = None
+    q_delta: np.ndarray | None = None
 
     state_type = KnownModelState
     param_names = ("u_max",)
@@ -159,8 +162,12 @@ class KnownModelPolicy:
             y_hat = affine_output(self.plant.f(x_prev), self.plant.G(x_prev), u_prev)
             y = substitute_lost(y, lost, y_hat)
         x = self.plant.regressor.shift(state.x_prev, y, state.u_prev)  # x_k
-        # (11) with f~ = f, G~ = G exactly: no uncertainty terms
-        u = idc_solve(self.plant.f(x), self.plant.G(x), y_d, self.q1, self.q2)
+        # (11) with f~ = f, G~ = G exactly: no uncertainty terms (with Q_Delta:
+        # the change from the applied u_{k-1} penalised too)
+        f, G = self.plant.f(x), self.plant.G(x)
+        u = idc_solve(
+            f, G, y_d, self.q1, self.q2, q_delta=self.q_delta, u_prev=state.u_prev
+        )
         u = bound_input(u, self.u_max)
         return u, KnownModelState(x, u), Diagnostics(None, None)
 
@@ -177,6 +184,11 @@ class KnownModelController(PolicyIOSystem):
         number c: c I).
     u_max : float, optional
         Actuator bound ``|u_i| <= u_max``.
+    Q_delta : float or array_like, shape (s, s), optional
+        Diagonal weight >= 0 of the input change, (u_k - u_{k-1})' Q_delta
+        (u_k - u_{k-1}) added to the law's cost (ours;
+        :func:`~dualadapt.idc_solve`). Q2 may be 0 where it is positive.
+        Default None: no such term, the law (11).
     name : str, optional
         System name; python-control's generated ``sys[i]`` when None.
     inputs, outputs : list of str, optional
@@ -210,6 +222,7 @@ class KnownModelController(PolicyIOSystem):
         Q1=None,
         Q2=None,
         u_max=None,
+        Q_delta=None,
         name=None,
         inputs=None,
         outputs=None,
@@ -217,11 +230,12 @@ class KnownModelController(PolicyIOSystem):
         owner = "KnownModelController"
         if not isinstance(plant, AffinePlant):
             raise parameter_error("plant", owner, "be an AffinePlant", plant, TypeError)
-        q1, q2 = ce_weighting(Q1, Q2, plant.s, owner)
+        q_delta = check_input_change(Q_delta, plant.s, owner)
+        q1, q2 = ce_weighting(Q1, Q2, plant.s, owner, q_delta=q_delta)
         u_max = check_input_bound(u_max, owner)
         self.regressor = plant.regressor
         super().__init__(
-            KnownModelPolicy(plant, q1, q2, u_max),
+            KnownModelPolicy(plant, q1, q2, u_max, q_delta),
             dt=plant.dt,
             name=name,
             inputs=inputs,
@@ -241,5 +255,6 @@ class KnownModelController(PolicyIOSystem):
             f"the true f, G of plant '{pol.plant.name}' (s = {reg.s}, n = {reg.n}, "
             f"p = {reg.p})",
             f"Q1 = {short_form(pol.q1)}, Q2 = {short_form(pol.q2)}, "
-            f"u_max = {short_form(pol.u_max)}",
+            + ("" if pol.q_delta is None else f"Q_delta = {short_form(pol.q_delta)}, ")
+            + f"u_max = {short_form(pol.u_max)}",
         ]

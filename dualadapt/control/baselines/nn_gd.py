@@ -22,7 +22,7 @@ from ..._validation import (
     short_form,
 )
 from ...model.networks import NetworkLayout
-from ..idc import ce_weighting, idc_solve
+from ..idc import ce_weighting, check_input_change, idc_solve
 from ..lost_samples import (
     correction_allowed,
     is_lost,
@@ -157,6 +157,8 @@ class NNGDCEPolicy:
     q1, q2 : ndarray, shape (s,)
     z0_bound : float
     u_max : float or None
+    q_delta : ndarray, shape (s,), or None
+        Diagonal of the input-change weight Q_Delta (None: none).
     """
 
     layout: NetworkLayout
@@ -166,6 +168,7 @@ class NNGDCEPolicy:
     q2: np.ndarray
     z0_bound: float = preset.Z0_BOUND
     u_max: float | None = None
+    q_delta: np.ndarray | None = None
 
     state_type = NNGDState
     param_names = ("u_max",)
@@ -314,7 +317,15 @@ class NNGDCEPolicy:
                 substituted, lost, layout.regressor.n
             )
         evaluation = layout.jacobians(z, x)  # f~, G~ for the law; reused next step
-        u = idc_solve(evaluation[0], evaluation[1], y_d, self.q1, self.q2)  # (11), CE
+        u = idc_solve(  # (11), CE (with Q_Delta: the change from u_{k-1} too)
+            evaluation[0],
+            evaluation[1],
+            y_d,
+            self.q1,
+            self.q2,
+            q_delta=self.q_delta,
+            u_prev=state.u_prev,
+        )
         u = bound_input(u, self.u_max)
         new = NNGDState(z, x, u, state.k + 1, counts, substituted, evaluation)
         return u, new, Diagnostics(None, innovation)
@@ -344,6 +355,11 @@ class NNGDCEController(PolicyIOSystem):
     Q1, Q2 : float or array_like, shape (s, s), optional
         Diagonal weights of the law; defaults Q1 = I, Q2 = 0.01 I (as for
         :class:`DualIDCController`; a real number c: c I).
+    Q_delta : float or array_like, shape (s, s), optional
+        Diagonal weight >= 0 of the input change, (u_k - u_{k-1})' Q_delta
+        (u_k - u_{k-1}) added to the law's cost (ours;
+        :func:`~dualadapt.idc_solve`). Q2 may be 0 where it is positive.
+        Default None: no such term, the law (11).
     z0_bound : float
         z_0 elements are drawn i.i.d. U(-z0_bound, z0_bound) (default 0.2),
         exactly as :class:`DualIDCController` draws them.
@@ -439,6 +455,7 @@ class NNGDCEController(PolicyIOSystem):
         mu: float = NNGD_PRESET["mu"],
         Q1=None,
         Q2=None,
+        Q_delta=None,
         z0_bound: float = preset.Z0_BOUND,
         u_max: float | None = None,
         dt: float = preset.DT,
@@ -451,11 +468,12 @@ class NNGDCEController(PolicyIOSystem):
         self.n_weights = self.layout.n_weights
         eta = check_positive_real(eta, "eta", owner, upper=2.0, inclusive=False)
         mu = check_positive_real(mu, "mu", owner)
-        q1, q2 = ce_weighting(Q1, Q2, s, owner)
+        q_delta = check_input_change(Q_delta, s, owner)
+        q1, q2 = ce_weighting(Q1, Q2, s, owner, q_delta=q_delta)
         z0_bound = check_positive_real(z0_bound, "z0_bound", owner)
         u_max = check_input_bound(u_max, owner)
         super().__init__(
-            NNGDCEPolicy(self.layout, eta, mu, q1, q2, z0_bound, u_max),
+            NNGDCEPolicy(self.layout, eta, mu, q1, q2, z0_bound, u_max, q_delta),
             dt=dt,
             name=name,
             inputs=inputs,
@@ -475,7 +493,8 @@ class NNGDCEController(PolicyIOSystem):
             f"s = {lay.s}, n = {lay.n}, p = {lay.p}, {lay.summary()}",
             f"normalised gradient eta = {pol.eta:g}, mu = {pol.mu:g}; CE law "
             f"Q1 = {short_form(pol.q1)}, Q2 = {short_form(pol.q2)}, "
-            f"z0_bound = {pol.z0_bound:g}, u_max = {short_form(pol.u_max)}",
+            + ("" if pol.q_delta is None else f"Q_delta = {short_form(pol.q_delta)}, ")
+            + f"z0_bound = {pol.z0_bound:g}, u_max = {short_form(pol.u_max)}",
         ]
 
     def initial_weights(self, rng=None) -> np.ndarray:

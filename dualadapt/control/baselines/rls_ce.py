@@ -22,7 +22,7 @@ from ..._validation import (
 )
 from ...estimation.rls import RLSFilter, arx_regressor, arx_split, rls_correct
 from ...model.affine import RegressorLayout
-from ..idc import ce_weighting, idc_solve
+from ..idc import ce_weighting, check_input_change, idc_solve
 from ..lost_samples import is_lost, regressor_holds_substitute, substitute_lost
 from ..policy import (
     Diagnostics,
@@ -43,12 +43,13 @@ __all__ = ["RLS_PRESET", "RLSCEController", "RLSCEPolicy", "RLSState", "rls_ce_l
 RLS_PRESET = {"P0": 1.0, "Q_theta": 1e-2}
 
 
-def rls_ce_law(theta, x, y_d, q1, q2) -> np.ndarray:
+def rls_ce_law(theta, x, y_d, q1, q2, q_delta=None, u_prev=None) -> np.ndarray:
     """Certainty-equivalence one-step-ahead law on the ARX estimate.
 
     u_k = argmin (y_hat - y_d)' Q1 (y_hat - y_d) + u' Q2 u with
     y_hat = A x_k + B u + c: (11) with N_GG = 0, kappa_Gf = 0,
-    f_hat = A x_k + c and G_hat = B.
+    f_hat = A x_k + c and G_hat = B; with Q_Delta, plus
+    (u - u_{k-1})' Q_Delta (u - u_{k-1}) (:func:`~dualadapt.idc_solve`).
 
     Parameters
     ----------
@@ -60,6 +61,10 @@ def rls_ce_law(theta, x, y_d, q1, q2) -> np.ndarray:
         y_d,k+1.
     q1, q2 : ndarray, shape (s,)
         Diagonals of Q1, Q2.
+    q_delta : ndarray, shape (s,), optional
+        Diagonal of the input-change weight Q_Delta; None or 0: none.
+    u_prev : ndarray, shape (..., s), optional
+        The applied input u_{k-1}; needed with a nonzero ``q_delta``.
 
     Returns
     -------
@@ -68,7 +73,7 @@ def rls_ce_law(theta, x, y_d, q1, q2) -> np.ndarray:
     s = np.shape(y_d)[-1]
     A, B, c = arx_split(theta, s, x.shape[-1])
     f_hat = (A @ x[..., :, None])[..., 0] + c  # the part of y_hat not times u_k
-    return idc_solve(f_hat, B, y_d, q1, q2)  # (11), HCE form
+    return idc_solve(f_hat, B, y_d, q1, q2, q_delta=q_delta, u_prev=u_prev)  # (11)
 
 
 class RLSState(NamedTuple):
@@ -121,6 +126,8 @@ class RLSCEPolicy:
     Q_theta, P0 : ndarray, shape (s d, s d)
     theta0 : ndarray, shape (s d,)
     u_max : float or None
+    q_delta : ndarray, shape (s,), or None
+        Diagonal of the input-change weight Q_Delta (None: none).
     """
 
     regressor: RegressorLayout
@@ -131,6 +138,7 @@ class RLSCEPolicy:
     P0: np.ndarray
     theta0: np.ndarray
     u_max: float | None = None
+    q_delta: np.ndarray | None = None
 
     state_type = RLSState
     param_names = ("u_max",)
@@ -258,7 +266,8 @@ class RLSCEPolicy:
             substituted = regressor_holds_substitute(
                 substituted, lost, self.regressor.n
             )
-        u = bound_input(rls_ce_law(theta, x, y_d, self.q1, self.q2), self.u_max)
+        u = rls_ce_law(theta, x, y_d, self.q1, self.q2, self.q_delta, state.u_prev)
+        u = bound_input(u, self.u_max)
         new = RLSState(theta, P, x, u, state.k + 1, substituted)
         return u, new, Diagnostics(np.trace(P, axis1=-2, axis2=-1), innovation)
 
@@ -289,6 +298,10 @@ class RLSCEController(PolicyIOSystem):
         Diagonal weights of the cost; defaults Q1 = I, Q2 = 0.01 I (as for
         :class:`DualIDCController`). A real number c stands for c I, here
         and for P0, Q_theta and R.
+    Q_delta : float or array_like, shape (s, s), optional
+        Diagonal weight >= 0 of the input change, (u_k - u_{k-1})' Q_delta
+        (u_k - u_{k-1}) added to the cost (ours; :func:`~dualadapt.idc_solve`).
+        Q2 may be 0 where it is positive. Default None: no such term.
     P0 : float or array_like, shape (s d, s d), optional
         Initial parameter covariance, d = s (n + p) + s + 1 (default I).
     Q_theta : float or array_like, shape (s d, s d), optional
@@ -359,6 +372,7 @@ class RLSCEController(PolicyIOSystem):
         *,
         Q1=None,
         Q2=None,
+        Q_delta=None,
         P0=None,
         Q_theta=None,
         theta0=None,
@@ -374,7 +388,8 @@ class RLSCEController(PolicyIOSystem):
         dx = self.regressor.dim
         d = dx + s + 1
         self.n_params = nd = s * d
-        q1, q2 = ce_weighting(Q1, Q2, s, owner)
+        q_delta = check_input_change(Q_delta, s, owner)
+        q1, q2 = ce_weighting(Q1, Q2, s, owner, q_delta=q_delta)
         R = preset.R * np.eye(s) if R is None else R
         R = check_covariance(R, s, "R", owner)
         P0 = check_covariance(
@@ -388,7 +403,7 @@ class RLSCEController(PolicyIOSystem):
         theta0 = check_matrix(np.ravel(theta0), (nd,), "theta0", owner)
         u_max = check_input_bound(u_max, owner)
         super().__init__(
-            RLSCEPolicy(self.regressor, q1, q2, R, Q_theta, P0, theta0, u_max),
+            RLSCEPolicy(self.regressor, q1, q2, R, Q_theta, P0, theta0, u_max, q_delta),
             dt=dt,
             name=name,
             inputs=inputs,
@@ -408,7 +423,8 @@ class RLSCEController(PolicyIOSystem):
             f"s = {reg.s}, n = {reg.n}, p = {reg.p}, parameters {self.n_params} "
             f"(ARX [x; u; 1] per output)",
             f"Q1 = {short_form(pol.q1)}, Q2 = {short_form(pol.q2)}, "
-            f"R = {short_form(pol.R)}, P0 = {short_form(pol.P0)}, "
+            + ("" if pol.q_delta is None else f"Q_delta = {short_form(pol.q_delta)}, ")
+            + f"R = {short_form(pol.R)}, P0 = {short_form(pol.P0)}, "
             f"Q_theta = {short_form(pol.Q_theta)}, u_max = {short_form(pol.u_max)}",
         ]
 
