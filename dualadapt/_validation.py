@@ -24,6 +24,7 @@ __all__ = [
     "check_finite_reference",
     "check_matrix",
     "check_nonnegative_real",
+    "check_output_bound",
     "check_positive_int",
     "check_positive_real",
     "check_real",
@@ -203,6 +204,32 @@ def check_nonnegative_real(value, name: str, owner: str) -> float:
     """
     return check_real(
         value, name, owner, "be a real number >= 0", lambda v: np.isfinite(v) and v >= 0
+    )
+
+
+def check_output_bound(value, name: str, owner: str) -> float | str | None:
+    """Return an output bound setting: ``"auto"``, None, or a float > 0.
+
+    Parameters
+    ----------
+    value : object
+        ``"auto"`` (the bound derived from the reference), None (no bound)
+        or a finite real number > 0.
+    name, owner : str
+        Parameter and owner names used in the error message.
+
+    Returns
+    -------
+    float, "auto" or None
+    """
+    if value is None or (isinstance(value, str) and value == "auto"):
+        return value
+    return check_real(
+        value,
+        name,
+        owner,
+        "be 'auto', None or a real number > 0",
+        lambda v: np.isfinite(v) and v > 0,
     )
 
 

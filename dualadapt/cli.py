@@ -78,6 +78,30 @@ def _u_max(text: str):
     return None if text.lower() == "none" else _positive_float(text)
 
 
+def _y_bound(text: str):
+    """``--y-bound``: a number > 0, ``none`` or ``auto`` (as the lower-case word)."""
+    word = text.lower()
+    return word if word in ("none", "auto") else _positive_float(text)
+
+
+def _y_bound_option(cmd) -> None:
+    cmd.add_argument(
+        "--y-bound",
+        type=_y_bound,
+        default=None,
+        help="a trial whose |y_i| passes this bound counts as diverged (its "
+        "cost is kept in costs.csv): a number, 'auto' (20 (max |y_d| + 1)) or "
+        "'none' (None: the study's own, 'auto' unless it sets one)",
+    )
+
+
+def _with_y_bound(scenario, option):
+    """``scenario`` with ``--y-bound`` applied, if it was given."""
+    if option is None:
+        return scenario
+    return scenario.with_(y_bound=None if option == "none" else option)
+
+
 def _writable_dir(path: Path) -> str | None:
     """None if ``path`` can be created and written, else why not."""
     try:
@@ -174,6 +198,7 @@ def _build_parser() -> argparse.ArgumentParser:
     t1.add_argument(
         "--u-max", type=_u_max, default="4", help="input bound |u_i| <= F, or 'none'"
     )
+    _y_bound_option(t1)
 
     sub.add_parser(
         "problems",
@@ -198,6 +223,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "the UKF and EKF rows, RLS-CE, and Known-model where the plant has a "
         "true model)",
     )
+    _y_bound_option(st)
 
     f2 = sub.add_parser(
         "figure2",
@@ -300,6 +326,7 @@ def _run(args, parser, scenario, names, files) -> int:
     result.files.update(write_files(args.out, texts))
     fig = plot_cost_distribution(
         result.costs,
+        diverged=result.diverged,
         title=f"Accumulated cost C per trial: problem '{scenario.problem.name}'",
     )
     fig.savefig(args.out / "costs.png", dpi=120)  # constrained layout: already fits
@@ -320,7 +347,8 @@ def _table1(args, parser) -> int:
     changes = {"u_max": args.u_max}
     if args.square_hz is not None:
         changes["problem"] = paper_problem(args.square_hz)
-    return _run(args, parser, PAPER.with_(**changes), names, report_files)
+    scenario = _with_y_bound(PAPER.with_(**changes), args.y_bound)
+    return _run(args, parser, scenario, names, report_files)
 
 
 def load_study(path: Path):
@@ -406,6 +434,7 @@ def _study(args, parser) -> int:
         )
     if args.out is None:  # the problem's name, whatever the file is called
         args.out = Path("results") / study.problem.name
+    study = _with_y_bound(study, args.y_bound)
     return _run(args, parser, study, names, study_files)
 
 

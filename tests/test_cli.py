@@ -1,5 +1,6 @@
 """The dualadapt command: version, usage, one-line errors before any work, files."""
 
+import json
 import os
 import stat
 import subprocess
@@ -109,6 +110,34 @@ def test_resume_with_another_configuration_says_what_differs(tmp_path):
     assert "scenario.u_max (4.0 there, 2.0 now)" in res.stderr
 
 
+def test_y_bound_counts_runaways_and_is_written_in_the_config(tmp_path):
+    """--y-bound below the paper's reference (|y_d| reaches 0.86) makes every
+    Known-model trial a runaway; 'none' counts none; the bound is in
+    config.json and so in the resume fingerprint."""
+    common = ["table1", "--controllers", "Known-model", "--trials", "3", "--quiet"]
+    res = run(*common, "--y-bound", "0.5", "--out", str(tmp_path / "tight"))
+    assert res.returncode == 0, res.stderr
+    assert "| Known-model |" in res.stdout and "output bound 0.5)" in res.stdout
+    row = next(r for r in res.stdout.splitlines() if r.startswith("| Known-model"))
+    assert row.split("|")[6].strip() == "3"  # Diverged
+    costs = (tmp_path / "tight" / "costs.csv").read_text().splitlines()[1:]
+    assert [c.split(",")[-1] for c in costs] == ["1", "1", "1"]
+    assert all(0 < float(c.split(",")[3]) < 1 for c in costs)  # the real costs
+    cfg = json.loads((tmp_path / "tight" / "config.json").read_text())
+    assert cfg["scenario"]["y_bound"] == 0.5
+    res = run(*common, "--y-bound", "none", "--out", str(tmp_path / "none"))
+    assert res.returncode == 0, res.stderr
+    cfg = json.loads((tmp_path / "none" / "config.json").read_text())
+    assert cfg["scenario"]["y_bound"] is None
+    assert "output bound none)" in (tmp_path / "none" / "table1.md").read_text()
+    res = run(*common, "--out", str(tmp_path / "tight"), "--resume")
+    assert res.returncode == 2
+    assert "scenario.y_bound (0.5 there, 37.29" in res.stderr
+    res = run(*common, "--y-bound", "-1", "--out", str(tmp_path / "bad"))
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
+    assert "argument --y-bound: expected a positive number, got '-1'" in res.stderr
+
+
 def test_figure2_reports_the_path_it_wrote(tmp_path):
     res = run("figure2", "--out", str(tmp_path / "f2"))
     assert res.returncode == 0, res.stderr
@@ -148,8 +177,9 @@ def test_table1_numbers_are_pinned(tmp_path):
         for line in (tmp_path / "costs.csv").read_text().splitlines()[1:]
     ]
     costs = {}
-    for name, trial, _, cost, _ in rows:
+    for name, trial, _, cost, diverged in rows:
         costs.setdefault(name, {})[int(trial)] = float(cost)
+        assert diverged == "0", (name, trial)  # far inside the output bound
     for name, median in PINNED_MEDIANS.items():
         ordered = sorted(costs[name].values())
         assert len(ordered) == 50

@@ -75,6 +75,25 @@ def test_paired_comparison_against_scipy():
     assert out["p_value"] == pytest.approx(wilcoxon(a - b).pvalue)
 
 
+def test_paired_comparison_leaves_out_trials_flagged_diverged():
+    """A runaway keeps its finite cost: its flag, not its cost, takes it out."""
+    from scipy.stats import wilcoxon
+
+    rng = np.random.default_rng(1)
+    a, b = rng.gamma(2, 1, 40), rng.gamma(2, 1.3, 40)
+    a[3], b[7], b[9] = 3.3e5, 8e8, np.inf  # A's trial 3, B's 7 and 9 diverged
+    div_a, div_b = np.zeros(40, bool), np.zeros(40, bool)
+    div_a[3], div_b[[7, 9]] = True, True
+    out = mc.paired_comparison(a, b, diverged_a=div_a, diverged_b=div_b)
+    keep = ~div_a & ~div_b
+    assert out["n"] == 37
+    assert out["p_value"] == pytest.approx(wilcoxon(a[keep] - b[keep]).pvalue)
+    # A better in the kept trials where it is lower, and where only B diverged
+    assert out["better"] == pytest.approx((np.sum((a < b)[keep]) + 2) / 40)
+    # without the flags only the inf counts as diverged
+    assert mc.paired_comparison(a, b)["n"] == 39
+
+
 def _faulty_noise(bad_trial, where):
     real = mc.trial_noise
 

@@ -82,7 +82,7 @@ def test_cost_distribution_is_log_scaled_and_drops_non_finite(rng):
     (ax,) = fig.axes
     assert ax.get_yscale() == "log"
     labels = [t.get_text() for t in ax.get_xticklabels()]
-    assert labels == ["A\nn=50, 2 non-finite dropped", "B\nn=40"]
+    assert labels == ["A\nn=50, 2 diverged", "B\nn=40"]
     # boxplot draws the median as a horizontal line at the data's median
     medians = [
         line.get_ydata()[0]
@@ -100,7 +100,37 @@ def test_cost_violin_and_all_diverged_controller():
     fig = da.plot_cost_distribution(costs, kind="violin")
     ax = fig.axes[0]
     assert ax.get_ylabel() == "log10 C"
-    assert ax.get_xticklabels()[1].get_text() == "bad\nn=0, 2 non-finite dropped"
+    assert ax.get_xticklabels()[1].get_text() == "bad\nn=0, 2 diverged"
+    png_bytes(fig)
+
+
+def test_trials_flagged_diverged_are_left_out_and_marked_at_the_top(rng):
+    """A runaway keeps its finite cost; its flag keeps it out of the box."""
+    cost = np.concatenate([rng.lognormal(2.0, 0.5, 30), [3.3e5, 8e8, np.inf]])
+    flags = np.r_[np.zeros(30, bool), True, True, True]
+    costs = {"A": cost, "B": rng.lognormal(3.0, 1.0, 20)}
+    fig = da.plot_cost_distribution(costs, diverged={"A": flags, "B": np.zeros(20)})
+    (ax,) = fig.axes
+    labels = [t.get_text() for t in ax.get_xticklabels()]
+    assert labels == ["A\nn=30, 3 diverged", "B\nn=20"]
+    top = [line for line in ax.lines if line.get_marker() == "v"]
+    assert len(top) == 1  # one marker, for A only, at the top edge of the axis
+    assert list(top[0].get_xdata()) == [1] and list(top[0].get_ydata()) == [1.0]
+    assert top[0].get_transform() == ax.get_xaxis_transform()
+    assert [t.get_text() for t in ax.texts] == ["3 diverged"]
+    # the box is drawn from the 30 trials that did not diverge: the whiskers
+    # end at the last of them inside their 5th and 95th percentiles
+    whiskers = sorted(
+        line.get_ydata()[1]
+        for line in ax.lines[:6]
+        if len(line.get_ydata()) == 2 and line.get_ydata()[0] != line.get_ydata()[1]
+    )
+    held = cost[:30]
+    low, high = np.percentile(held, [5, 95])
+    assert whiskers == [held[held >= low].min(), held[held <= high].max()]
+    assert ax.get_ylim()[1] < 1e3
+    with pytest.raises(ValueError, match="'diverged\\['A'\\]' parameter"):
+        da.plot_cost_distribution(costs, diverged={"A": flags[:5]})
     png_bytes(fig)
 
 

@@ -1,5 +1,6 @@
 """Studies on any plant: Problem + Scenario as data, run_study, dualadapt study."""
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -61,6 +62,134 @@ LAG = da.Problem(
     u_max=3.0,
     source="a test, 2026",
 )
+
+
+def unstable_plant(dt):
+    """y_{k+1} = 1.2 y_k + u_k + e_{k+1}: with |u| <= 0.1 it holds |y| < 0.5 only."""
+    return da.affine_plant(
+        lambda x: 1.2 * x, lambda x: np.ones((*x.shape, 1)), s=1, dt=dt
+    )
+
+
+def zero_reference(n_samples, dt):
+    return np.zeros((1, n_samples))
+
+
+def uniform_start(rng):
+    return rng.uniform(0.0, 1.0, 1)  # y_0 ~ U(0, 1): above 0.5 it runs away
+
+
+RUNAWAY = da.Problem(
+    name="runaway",
+    plant=unstable_plant,
+    reference=zero_reference,
+    s=1,
+    n=1,
+    p=0,
+    dt=1.0,
+    n_steps=60,
+    noise_var=1e-4,
+    u_max=0.1,
+    source="a test, 2026",
+    x0_draw=uniform_start,
+)
+
+
+def test_the_default_output_bound_is_20_times_the_reference_range_plus_one():
+    # the paper's reference rises for 50 samples, 1 - exp(-50 dt / 0.5), and
+    # falls back: its largest |y_d| over k = 0..126 is 1 - e^-2
+    assert da.PAPER.output_bound() == pytest.approx(20 * (2 - np.exp(-2)), rel=1e-12)
+    tanh = da.Scenario.for_problem(TANH)
+    assert tanh.output_bound() == pytest.approx(40.0)  # |y_d| = 1: 20 (1 + 1)
+    assert da.Scenario.for_problem(RUNAWAY).output_bound() == 20.0  # y_d = 0
+    # a problem's own bound, a scenario's override, and None for no bound
+    own = dataclasses.replace(TANH, y_bound=5.0)
+    assert da.Scenario.for_problem(own).output_bound() == 5.0
+    assert da.Scenario(problem=own).output_bound() == 5.0
+    assert da.Scenario.for_problem(own, y_bound=7).output_bound() == 7.0
+    assert da.Scenario.for_problem(own, y_bound=None).output_bound() is None
+    assert dataclasses.replace(TANH, y_bound=None).to_dict()["y_bound"] is None
+    for bad in (0.0, -1.0, np.inf, "big"):
+        with pytest.raises(
+            (ValueError, TypeError),
+            match="'y_bound' parameter of Problem 'tanh' must be 'auto', None or a "
+            "real number > 0",
+        ):
+            dataclasses.replace(TANH, y_bound=bad)
+    with pytest.raises(ValueError, match="'y_bound' parameter of Scenario must"):
+        da.PAPER.with_(y_bound=-2.0)
+
+
+def test_the_paper_bound_is_beyond_all_that_the_bounded_input_reaches():
+    """|y_{k+1}| <= max |f| + max ||G||_inf u_max + |e|: 17 + |e| < 37.29."""
+    grid = np.stack(
+        np.meshgrid(*2 * [np.linspace(-np.pi, np.pi, 721)]), axis=-1
+    ).reshape(-1, 2)  # f and G are 2 pi-periodic in each output
+    reach = np.max(
+        np.abs(da.model.plants.paper_f(grid))
+        + np.abs(da.model.plants.paper_G(grid)).sum(axis=-1) * da.PAPER.u_max
+    )
+    assert reach == pytest.approx(17.0, abs=0.01)
+    sigma = np.sqrt(da.PAPER.noise_var)
+    assert da.PAPER.output_bound() > reach + 500 * sigma  # no Gaussian gets there
+
+
+def test_a_runaway_is_counted_diverged_with_its_cost_kept(tmp_path):
+    res = da.run_study(RUNAWAY, ["Known-model"], trials=12, jobs=1, out=tmp_path)
+    sc = da.Scenario.for_problem(RUNAWAY)
+    ctrl = da.build_controller("Known-model", sc)
+    cost, diverged = res.costs["Known-model"], res.diverged["Known-model"]
+    starts = []
+    for t in range(12):  # each trial alone, its runaway judged by hand
+        seed = montecarlo.trial_seed(0, t)
+        noise_seq, _ = da.trial_streams(seed)
+        noise = da.trial_noise(noise_seq, 1, sc.n_steps, sc.noise_var)
+        x0 = uniform_start(np.random.default_rng(da.study.plant_stream(seed)))
+        alone = da.run_closed_loop(sc.plant(), ctrl, sc.reference(), noise, x0=x0)
+        assert cost[t] == pytest.approx(float(alone.cost), rel=1e-12)  # kept
+        assert diverged[t] == (np.max(np.abs(alone.y)) > 20.0)
+        starts.append(x0[0])
+    starts = np.array(starts)
+    # the input can hold y_0 < 0.5 (1.2 y - 0.1 < y) and nothing above
+    assert not diverged[starts < 0.45].any() and diverged[starts > 0.55].all()
+    assert 0 < diverged.sum() < 12 and np.isfinite(cost).all()
+    held = cost[~diverged]
+    row = res.summary[0]
+    assert row["diverged"] == diverged.sum()
+    assert row["median"] == pytest.approx(np.median(held))
+    assert row["mean"] == pytest.approx(np.mean(held)) and row["mean"] < 10
+    assert cost[diverged].min() > 400  # one sample beyond 20 already costs that
+    # costs.csv keeps the real cost beside the flag
+    lines = (tmp_path / "costs.csv").read_text().splitlines()[1:]
+    for t, line in enumerate(lines):
+        name, trial, _, c, flag = line.split(",")
+        assert float(c) == cost[t] and flag == str(int(diverged[t]))
+    files = da.report.study_files(res)
+    summary = files["summary.csv"].splitlines()
+    assert summary[1].split(",")[-1] == str(diverged.sum())
+    md = files["results.md"]
+    assert f"| Known-model | {da.report.short_number(row['median'])} " in md
+    assert md.splitlines()[-1].endswith(f"| {diverged.sum()} |")
+    assert "output bound 20" in md
+    config = json.loads((tmp_path / "config.json").read_text())
+    assert config["scenario"]["y_bound"] == 20.0
+    assert config["scenario"]["problem"]["y_bound"] == "auto"
+
+
+def test_a_bound_of_none_counts_no_runaway(tmp_path):
+    unbounded = da.Scenario.for_problem(RUNAWAY, y_bound=None)
+    res = da.run_study(unbounded, ["Known-model"], trials=12, jobs=1, out=tmp_path)
+    bounded = da.run_study(RUNAWAY, ["Known-model"], trials=12, jobs=1)
+    np.testing.assert_array_equal(
+        res.costs["Known-model"], bounded.costs["Known-model"]
+    )
+    assert not res.diverged["Known-model"].any() and res.summary[0]["diverged"] == 0
+    assert res.summary[0]["mean"] == pytest.approx(np.mean(res.costs["Known-model"]))
+    assert (
+        json.loads((tmp_path / "config.json").read_text())["scenario"]["y_bound"]
+        is None
+    )
+    assert "output bound none" in da.report.study_md(res)
 
 
 def test_a_problem_is_validated_and_serialisable():
@@ -191,6 +320,54 @@ def test_a_study_in_a_users_file_runs_from_the_cli(tmp_path):
     assert "| Known-model |" in (out / "results.md").read_text()
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["scenario"]["problem"]["name"] == "mine"
+
+
+def test_a_users_runaway_is_shown_diverged_by_the_study_command(tmp_path):
+    user = tmp_path / "runaway.py"
+    user.write_text(
+        textwrap.dedent("""
+        import numpy as np
+        import dualadapt as da
+
+        def plant(dt):  # y_{k+1} = 1.2 y_k + u_k: |u| <= 0.1 cannot hold y_0 = 1
+            return da.affine_plant(lambda x: 1.2 * x,
+                                   lambda x: np.ones((*x.shape, 1)), s=1, dt=dt)
+
+        def reference(n_samples, dt):
+            return np.zeros((1, n_samples))
+
+        study = da.Problem(name="runaway", plant=plant, reference=reference, s=1,
+                           n=1, p=0, dt=1.0, n_steps=40, noise_var=1e-4,
+                           u_max=0.1, source="my file", x0=(1.0,))
+        controllers = ["Known-model"]
+    """)
+    )
+
+    def study(out, *extra):
+        res = subprocess.run(
+            [sys.executable, "-m", "dualadapt", "study", str(user), "--trials", "4"]
+            + ["--jobs", "1", "--out", str(out), "--quiet", *extra],
+            capture_output=True,
+            text=True,
+            env=ENV,
+            cwd=tmp_path,
+        )
+        assert res.returncode == 0, res.stderr
+        return res.stdout
+
+    out = study(tmp_path / "auto")
+    assert "| Known-model | - | - | - | [-, -] | 4 |" in out  # all four ran away
+    summary = (tmp_path / "auto" / "summary.csv").read_text().splitlines()
+    assert summary[1].split(",")[-1] == "4"
+    assert (
+        json.loads((tmp_path / "auto" / "config.json").read_text())["scenario"][
+            "y_bound"
+        ]
+        == 20.0
+    )
+    assert (tmp_path / "auto" / "costs.png").stat().st_size > 0
+    out = study(tmp_path / "loose", "--y-bound", "1e12")
+    assert out.count("| Known-model |") == 1 and "| 0 |" in out
 
 
 @pytest.mark.parametrize(

@@ -36,7 +36,12 @@ def problem_table(result, reference: str = "UKF-Dual") -> str:
         if name == reference or reference not in result.costs:
             better, p = "-", "-"
         else:
-            cmp = paired_comparison(result.costs[name], result.costs[reference])
+            cmp = paired_comparison(
+                result.costs[name],
+                result.costs[reference],
+                diverged_a=result.diverged[name],
+                diverged_b=result.diverged[reference],
+            )
             better, p = f"{100 * cmp['better']:.0f}%", f"{cmp['p_value']:.2g}"
         lines.append(
             f"| {name} | {n(row['median'])} | {n(row['mean'])} | {n(row['variance'])} "

@@ -65,7 +65,12 @@ def main(argv=None) -> None:
                     seed=args.seed,
                     jobs=args.jobs,
                 )
-                medians[problem] = res.summary[0]["median"]
+                # the median over every trial whose cost is finite, runaways
+                # past the output bound included (their costs are kept): a
+                # setting that runs away must score badly, not lose its worst
+                # trials from the statistics as the tables do
+                cost = res.costs[name]
+                medians[problem] = float(np.median(cost[np.isfinite(cost)]))
             score = float(np.mean(np.log([max(m, 1e-12) for m in medians.values()])))
             rows.append((score, kw, medians))
         rows.sort(key=lambda r: r[0])

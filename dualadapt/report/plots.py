@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
-from .._validation import parameter_error
+from .._validation import dimension_error, parameter_error
 from ..study.simulate import FIGURE2_MODES, Trial
 
 __all__ = [
@@ -140,6 +140,7 @@ def plot_controls(trials, *, figsize=(9.0, 7.0)) -> Figure:
 def plot_cost_distribution(
     costs: Mapping[str, np.ndarray],
     *,
+    diverged: Mapping[str, np.ndarray] | None = None,
     kind: str = "box",
     reference: Mapping[str, float] | None = None,
     title: str = "Accumulated cost C per trial",
@@ -151,6 +152,11 @@ def plot_cost_distribution(
     ----------
     costs : dict of str to ndarray, shape (trials,)
         C of every trial for each controller (e.g. ``run_table1(...).costs``).
+    diverged : dict of str to ndarray of bool, shape (trials,), optional
+        The trials that diverged (e.g. ``run_table1(...).diverged``); a
+        trial that ran away past the output bound keeps a finite cost and is
+        known by its flag only. Default: the trials whose cost is not
+        finite.
     kind : {"box", "violin"}
     reference : dict of str to float, optional
         A value per controller drawn as a marker (e.g. the paper's median).
@@ -160,16 +166,23 @@ def plot_cost_distribution(
     Returns
     -------
     matplotlib.figure.Figure
-        One axis. Non-finite costs (diverged trials) cannot be drawn; they
-        are dropped and counted in the controller's tick label, as are
-        costs <= 0 (impossible on a log axis).
+        One axis. Diverged trials (flagged in ``diverged``, or with a
+        non-finite cost) are left out of the distribution, as the
+        statistics leave them out: each controller with any gets a red
+        triangle at the top of the axis (``"v"`` marker, in axis
+        coordinates) labelled with their number, and the number in its tick
+        label. Costs <= 0 (impossible on a log axis) are dropped and
+        counted in the tick label too.
 
     Examples
     --------
     >>> import numpy as np, dualadapt as da
-    >>> fig = da.plot_cost_distribution({"a": np.array([1.0, 2.0, np.inf])})
+    >>> fig = da.plot_cost_distribution(
+    ...     {"a": np.array([1.0, 2.0, 3e5, np.inf])},
+    ...     diverged={"a": np.array([False, False, True, True])},
+    ... )
     >>> fig.axes[0].get_yscale(), fig.axes[0].get_xticklabels()[0].get_text()
-    ('log', 'a\\nn=2, 1 non-finite dropped')
+    ('log', 'a\\nn=2, 2 diverged')
     """
     owner = "plot_cost_distribution"
     if not isinstance(costs, Mapping) or not costs:
@@ -178,18 +191,26 @@ def plot_cost_distribution(
         )
     if kind not in ("box", "violin"):
         raise parameter_error("kind", owner, "be one of ['box', 'violin']", kind)
-    names, data, labels = list(costs), [], []
+    names, data, labels, n_diverged = list(costs), [], [], []
     for name in names:
         c = np.asarray(costs[name], dtype=float).ravel()
-        finite = c[np.isfinite(c)]
+        bad = ~np.isfinite(c)
+        if diverged is not None and name in diverged:
+            flags = np.asarray(diverged[name], dtype=bool).ravel()
+            if flags.shape != c.shape:
+                what = f"diverged[{name!r}]"
+                raise dimension_error(what, owner, c.shape, flags.shape)
+            bad |= flags
+        finite = c[~bad]
         kept = finite[finite > 0]
         label = f"{name}\nn={kept.size}"
-        if c.size - finite.size:
-            label += f", {c.size - finite.size} non-finite dropped"
+        if bad.any():
+            label += f", {int(bad.sum())} diverged"
         if finite.size - kept.size:
             label += f", {finite.size - kept.size} <= 0 dropped"
         data.append(kept)
         labels.append(label)
+        n_diverged.append(int(bad.sum()))
     if figsize is None:
         figsize = (max(5.0, 1.4 * len(names) + 1.5), 4.5)
     fig = Figure(figsize=figsize, layout="constrained")
@@ -214,6 +235,20 @@ def plot_cost_distribution(
             if name in reference:
                 v = reference[name]
                 ax.plot(p, np.log10(v) if kind == "violin" else v, "rx", ms=8)
+    top = ax.get_xaxis_transform()  # x in data, y in axis coordinates
+    for p, count in zip(pos, n_diverged, strict=True):
+        if count:  # off the scale: at the top edge, with their number
+            ax.plot(p, 1.0, "v", color="C3", ms=8, transform=top, clip_on=False)
+            ax.annotate(
+                f"{count} diverged",
+                (p, 1.0),
+                xycoords=top,
+                xytext=(6, -4),
+                textcoords="offset points",
+                color="C3",
+                fontsize="small",
+                va="top",
+            )
     ax.set_xticks(pos, labels, fontsize="small")
     ax.set_title(title)
     ax.grid(axis="y", alpha=0.3, which="both")

@@ -100,6 +100,12 @@ def table1_csv(result: StudyResult) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _output_bound(scenario: dict) -> str:
+    """The output bound as the tables name it: the number, or ``none``."""
+    bound = scenario.get("y_bound")
+    return "none" if bound is None else short_number(bound)
+
+
 def table1_md(result: StudyResult) -> str:
     """Table I as in the paper, the paper's numbers beside ours.
 
@@ -124,7 +130,8 @@ def table1_md(result: StudyResult) -> str:
         f"{cfg['trials']} trials per controller, seed {cfg['seed']}, "
         f"square wave {sc['problem']['params']['square_hz']} Hz, input bound "
         f"{'none' if sc['u_max'] is None else sc['u_max']}, Q2 = {sc['q2']} I. "
-        "Statistics over the trials that did not diverge.",
+        "Statistics over the trials that did not diverge (numbers broke down, "
+        f"or some |y_i| passed the output bound {_output_bound(sc)}).",
         "",
         "| Controller | Median | Mean | Variance | Median 95% CI | Diverged "
         "| Paper median | Paper mean | Paper variance |",
@@ -166,8 +173,10 @@ def study_md(result: StudyResult) -> str:
         f"{cfg['trials']} trials per controller, seed {cfg['seed']}, "
         f"{cfg['scenario']['n_steps']} samples of dt = {cfg['scenario']['dt']}, "
         f"noise variance {cfg['scenario']['noise_var']}, input bound "
-        f"{cfg['scenario']['u_max']}. C = sum_k ||y_d,k - y_k||^2; statistics "
-        "over the trials that did not diverge.",
+        f"{cfg['scenario']['u_max']}, output bound "
+        f"{_output_bound(cfg['scenario'])}. C = sum_k ||y_d,k - y_k||^2; "
+        "statistics over the trials that did not diverge (numbers broke down, "
+        "or some |y_i| passed the output bound).",
         "",
         "| Controller | Median | Mean | Variance | Median 95% CI | Diverged |",
         "|---|---|---|---|---|---|",

@@ -18,7 +18,7 @@ from .montecarlo import (
     run_unit,
     trial_seed,
 )
-from .problem import Problem
+from .problem import Problem, default_y_bound
 from .registry import (
     ALL_CONTROLLERS,
     CONTROLLERS,
@@ -60,6 +60,7 @@ __all__ = [
     "closed_loop",
     "controller_applies",
     "controller_names",
+    "default_y_bound",
     "draw_trial_inputs",
     "figure2_trials",
     "paired_comparison",

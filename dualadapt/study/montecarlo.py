@@ -116,7 +116,8 @@ def _simulate_trials(name, scenario, seed, trials):
     )
     y_d = scenario.reference()
     signals = scenario.problem.signals
-    return run_closed_loop(plant, ctrl, y_d, noise, x0=x0, rng=draws, **signals).cost
+    trial = run_closed_loop(plant, ctrl, y_d, noise, x0=x0, rng=draws, **signals)
+    return trial.cost, np.max(np.abs(trial.y), axis=(-2, -1))
 
 
 #: The numerical breakdowns a trial may end in (recorded as divergence).
@@ -126,12 +127,20 @@ _BREAKDOWNS = (np.linalg.LinAlgError, FloatingPointError)
 def run_unit(name: str, scenario: Scenario, seed: int, trials: Sequence[int]):
     """Costs of the trials ``trials`` of controller ``name``, batched.
 
-    A trial whose numbers break down (overflow or NaN in its cost, a
-    ``FloatingPointError`` or ``LinAlgError``) is reported with
-    ``diverged = True`` and cost inf; it never stops the unit. If the batch
-    fails as a whole, each trial is rerun alone, so one bad trial cannot
-    take the others with it. Any other exception (a programming error, a
-    bad setting) propagates with its traceback.
+    A trial diverges in two ways, and either never stops the unit:
+
+    * its numbers break down (overflow or NaN in its cost, a
+      ``FloatingPointError`` or ``LinAlgError``): reported with
+      ``diverged = True`` and cost inf. If the batch fails as a whole, each
+      trial is rerun alone, so one bad trial cannot take the others with it;
+    * it runs away: some output leaves the scenario's bound,
+      ``|y_i,k| > scenario.output_bound()`` at some step k. Reported with
+      ``diverged = True`` and its real, finite cost, so nothing is lost; the
+      statistics leave it out as they leave out a breakdown
+      (:func:`~dualadapt.study.statistics.summarise`).
+
+    Any other exception (a programming error, a bad setting) propagates
+    with its traceback.
 
     Parameters
     ----------
@@ -147,23 +156,27 @@ def run_unit(name: str, scenario: Scenario, seed: int, trials: Sequence[int]):
     Returns
     -------
     cost : ndarray, shape (len(trials),)
+        C of each trial; inf where its numbers broke down.
     diverged : ndarray of bool, shape (len(trials),)
+        Trials that broke down or ran away.
     """
     from threadpoolctl import threadpool_limits
 
     trials = list(trials)
+    bound = scenario.output_bound()
     with threadpool_limits(1), np.errstate(all="ignore"):
         try:
-            cost = _simulate_trials(name, scenario, seed, trials)
+            cost, peak = _simulate_trials(name, scenario, seed, trials)
         except _BREAKDOWNS:
-            cost = np.empty(len(trials))
+            cost, peak = np.empty(len(trials)), np.zeros(len(trials))
             for i, t in enumerate(trials):
                 try:
-                    cost[i] = _simulate_trials(name, scenario, seed, [t])[0]
+                    (cost[i],), (peak[i],) = _simulate_trials(name, scenario, seed, [t])
                 except _BREAKDOWNS:
                     cost[i] = np.inf
-    diverged = ~np.isfinite(cost)
-    return np.where(diverged, np.inf, cost), diverged
+        broke = ~np.isfinite(cost)
+        ran_away = np.zeros_like(broke) if bound is None else peak > bound
+    return np.where(broke, np.inf, cost), broke | ran_away
 
 
 def _run_unit_packed(args):
@@ -181,9 +194,12 @@ class StudyResult:
     Attributes
     ----------
     costs : dict[str, ndarray]
-        Cost C of each trial, shape (trials,), per controller.
+        Cost C of each trial, shape (trials,), per controller: inf where
+        its numbers broke down, the real cost where it ran away.
     diverged : dict[str, ndarray]
-        Divergence flags, shape (trials,).
+        Divergence flags, shape (trials,): a breakdown, or an output beyond
+        the scenario's bound (:meth:`Scenario.output_bound
+        <dualadapt.study.scenario.Scenario.output_bound>`).
     summary : list[dict]
         One row per controller (see :func:`summarise`).
     pairs : list[dict]
@@ -470,7 +486,13 @@ def _run_study(
         diverged[name] = np.concatenate([d for _, d in parts])
     summary = [summarise(n, costs[n], diverged[n]) for n in controllers]
     pairs = [
-        {"a": a, "b": b, **paired_comparison(costs[a], costs[b])}
+        {
+            "a": a,
+            "b": b,
+            **paired_comparison(
+                costs[a], costs[b], diverged_a=diverged[a], diverged_b=diverged[b]
+            ),
+        }
         for a, b in PAIRS
         if a in costs and b in costs
     ]

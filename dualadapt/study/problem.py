@@ -5,6 +5,12 @@ A :class:`Problem` says *what* is controlled; a
 settings of a row). The plant and reference are built by module-level
 functions named in the problem (so that a problem pickles by reference to
 worker processes), called with the problem's parameters.
+
+A trial *diverges* when its numbers break down or when an output leaves
+the problem's bound, ``|y_i,k| > y_bound`` at some step k: a runaway. By
+default (``y_bound="auto"``) the bound is
+:func:`~dualadapt.study.default_y_bound` of the
+reference, ``20 (max |y_d| + 1)``: an order of magnitude beyond its range.
 """
 
 from __future__ import annotations
@@ -17,13 +23,55 @@ import numpy as np
 from .._validation import (
     check_finite_reference,
     check_nonnegative_real,
+    check_output_bound,
     check_positive_int,
     check_positive_real,
     dimension_error,
     parameter_error,
 )
 
-__all__ = ["Problem"]
+__all__ = ["Y_BOUND_FACTOR", "Y_BOUND_MARGIN", "Problem", "default_y_bound"]
+
+#: The default output bound is ``Y_BOUND_FACTOR * (max |y_d| + Y_BOUND_MARGIN)``
+#: (``default_y_bound``): more than an order of magnitude beyond the
+#: reference's range, and beyond what a bounded input lets the benchmark
+#: plants reach, while an output that grows without limit passes it
+#: (docs/reproduction.md, "Runaways", measures how far each problem's trials
+#: reach and why Table I cannot move).
+Y_BOUND_FACTOR = 20.0
+#: The margin in the default bound, in the outputs' units, so that a
+#: regulation problem (y_d = 0) still gets a bound (20). Problems whose
+#: outputs are not of order one, or that know their physical range (a
+#: pendulum's few turns, a tank's height), set ``y_bound`` themselves.
+Y_BOUND_MARGIN = 1.0
+
+
+def default_y_bound(y_d) -> float:
+    """The default bound on the outputs: ``20 (max |y_d| + 1)``.
+
+    ``Y_BOUND_FACTOR * (max_{k,i} |y_d,k,i| + Y_BOUND_MARGIN)``
+    (the module's ``Y_BOUND_FACTOR`` and ``Y_BOUND_MARGIN``). A trial whose output
+    passes it has at least one sample with ``||y_d,k - y_k||^2 > 400``.
+
+    Parameters
+    ----------
+    y_d : array_like, shape (s, T)
+        The reference over the horizon.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dualadapt.study.problem import default_y_bound
+    >>> default_y_bound(np.array([[0.0, 0.5, -0.8]]))
+    36.0
+    """
+    y_d = np.asarray(y_d, dtype=float)
+    peak = float(np.max(np.abs(y_d))) if y_d.size else 0.0
+    return Y_BOUND_FACTOR * (peak + Y_BOUND_MARGIN)
 
 
 def _qualname(fn) -> str:
@@ -85,6 +133,13 @@ class Problem:
         :func:`~dualadapt.closed_loop` takes them (e.g. ``u="tau"``,
         ``y="theta"``); default ``u[i]``, ``y[i]``, ``e[i]``. A list is kept
         as a tuple (the problem is frozen and hashable).
+    y_bound : float, "auto" or None
+        Output bound: a trial in which some ``|y_i,k| > y_bound`` counts as
+        diverged (a runaway; its cost is kept, see
+        :func:`~dualadapt.study.montecarlo.run_unit`). ``"auto"`` (default):
+        :func:`~dualadapt.study.default_y_bound` of the reference over the
+        study's horizon;
+        None: no bound (only a numerical breakdown is a divergence).
     """
 
     name: str
@@ -107,6 +162,7 @@ class Problem:
     u: str | tuple | None = None
     y: str | tuple | None = None
     e: str | tuple | None = None
+    y_bound: float | str | None = "auto"
 
     def __post_init__(self):
         owner = f"Problem '{self.name}'"
@@ -146,6 +202,9 @@ class Problem:
                     names,
                     TypeError,
                 )
+        object.__setattr__(
+            self, "y_bound", check_output_bound(self.y_bound, "y_bound", owner)
+        )
 
     @property
     def signals(self) -> dict:
@@ -196,6 +255,22 @@ class Problem:
             )
         return check_finite_reference(y_d, "reference", f"Problem '{self.name}'")
 
+    def output_bound(self, y_d) -> float | None:
+        """The bound on the outputs for the reference ``y_d``; None if there is none.
+
+        Parameters
+        ----------
+        y_d : array_like, shape (s, T)
+            The reference over the study's horizon (for ``y_bound="auto"``).
+
+        Returns
+        -------
+        float or None
+            ``y_bound``, or :func:`~dualadapt.study.default_y_bound` of
+            ``y_d`` if it is ``"auto"``.
+        """
+        return default_y_bound(y_d) if self.y_bound == "auto" else self.y_bound
+
     def to_dict(self) -> dict:
         """Plain-dict form for ``config.json`` (functions by qualified name)."""
         return {
@@ -209,6 +284,7 @@ class Problem:
             "n_steps": self.n_steps,
             "noise_var": self.noise_var,
             "u_max": self.u_max,
+            "y_bound": self.y_bound,
             "x0": None if self.x0 is None else list(self.x0),
             "x0_draw": None if self.x0_draw is None else _qualname(self.x0_draw),
             "params": {k: v for k, v in self.params},

@@ -14,7 +14,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from .. import preset
-from .._validation import check_positive_int, parameter_error
+from .._validation import check_output_bound, check_positive_int, parameter_error
 from ..control.dual import DualIDCController
 from ..control.idc import MODES
 from ..model.plants import paper_plant
@@ -118,6 +118,12 @@ class Scenario:
         Initial weights z_0 are i.i.d. U(-z0_bound, z0_bound).
     alpha, beta : float
         UT parameters (kappa = 3 - N).
+    y_bound : float, "auto" or None
+        Output bound: a trial in which some ``|y_i,k| > y_bound`` counts as
+        diverged (:meth:`output_bound`). ``"auto"`` (default): the
+        problem's ``y_bound``, itself ``"auto"`` unless the problem sets one:
+        :func:`~dualadapt.study.default_y_bound` of this scenario's
+        reference, ``20 (max |y_d| + 1)``. None: no bound.
     """
 
     problem: Problem = PAPER_PROBLEM
@@ -139,6 +145,7 @@ class Scenario:
     z0_bound: float = preset.Z0_BOUND
     alpha: float = preset.ALPHA
     beta: float = preset.BETA
+    y_bound: float | str | None = "auto"
 
     def __post_init__(self):
         owner = "Scenario"
@@ -155,6 +162,9 @@ class Scenario:
             raise parameter_error(
                 "q3_fraction", owner, "satisfy 0 <= q3_fraction <= 1", self.q3_fraction
             )
+        object.__setattr__(
+            self, "y_bound", check_output_bound(self.y_bound, "y_bound", owner)
+        )
 
     @classmethod
     def for_problem(cls, problem: Problem, **changes) -> Scenario:
@@ -202,10 +212,38 @@ class Scenario:
         return replace(self, **changes)
 
     def to_dict(self) -> dict:
-        """Plain-dict form (for config.json); the problem by its description."""
+        """Plain-dict form (for config.json); the problem by its description.
+
+        ``y_bound`` is the bound the study applies (:meth:`output_bound`: a
+        number or None, ``"auto"`` resolved); the problem's entry keeps its
+        own setting.
+        """
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["problem"] = self.problem.to_dict()
+        out["y_bound"] = self.output_bound()
         return out
+
+    def output_bound(self) -> float | None:
+        """The bound on the outputs beyond which a trial counts as diverged.
+
+        Returns
+        -------
+        float or None
+            ``y_bound`` if it is a number or None; for ``"auto"`` the
+            problem's (:meth:`dualadapt.Problem.output_bound` of
+            :meth:`reference`).
+
+        Examples
+        --------
+        >>> import dualadapt as da
+        >>> round(da.PAPER.output_bound(), 2)  # 20 (max |y_d| + 1)
+        37.29
+        >>> da.PAPER.with_(y_bound=None).output_bound() is None
+        True
+        """
+        if self.y_bound != "auto":
+            return self.y_bound
+        return self.problem.output_bound(self.reference())
 
     def plant(self):
         """The problem's plant, sampled at this scenario's dt."""

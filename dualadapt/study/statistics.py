@@ -85,14 +85,25 @@ def summarise(name: str, cost: np.ndarray, diverged: np.ndarray) -> dict:
     }
 
 
-def paired_comparison(cost_a: np.ndarray, cost_b: np.ndarray) -> dict:
+def paired_comparison(
+    cost_a: np.ndarray,
+    cost_b: np.ndarray,
+    *,
+    diverged_a: np.ndarray | None = None,
+    diverged_b: np.ndarray | None = None,
+) -> dict:
     """Compare two controllers on the same trials (common random numbers).
 
     Parameters
     ----------
     cost_a, cost_b : ndarray, shape (trials,)
-        Costs C of controllers A and B, trial by trial (inf where a trial
-        diverged, as :func:`dualadapt.study.montecarlo.run_unit` reports).
+        Costs C of controllers A and B, trial by trial (inf where a trial's
+        numbers broke down, as :func:`dualadapt.study.montecarlo.run_unit`
+        reports).
+    diverged_a, diverged_b : ndarray of bool, shape (trials,), optional
+        The trials of A and B that diverged (``StudyResult.diverged``): a
+        trial that ran away keeps its finite cost and is known only by its
+        flag. Default: the trials whose cost is not finite.
 
     Returns
     -------
@@ -103,8 +114,10 @@ def paired_comparison(cost_a: np.ndarray, cost_b: np.ndarray) -> dict:
         B diverged, and are left out of the test); NaN when no difference
         is nonzero; ``n``: trials in the test (neither diverged).
     """
-    both = np.isfinite(cost_a) & np.isfinite(cost_b)
-    better = np.mean(np.where(both, cost_a < cost_b, np.isfinite(cost_a)))
+    ok_a = np.isfinite(cost_a) if diverged_a is None else ~np.asarray(diverged_a, bool)
+    ok_b = np.isfinite(cost_b) if diverged_b is None else ~np.asarray(diverged_b, bool)
+    both = ok_a & ok_b
+    better = np.mean(np.where(both, cost_a < cost_b, ok_a))
     d = cost_a[both] - cost_b[both]
     p = float(stats.wilcoxon(d).pvalue) if np.count_nonzero(d) > 0 else float("nan")
     return {"better": float(better), "p_value": p, "n": int(both.sum())}
