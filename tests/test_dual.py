@@ -344,3 +344,88 @@ def test_q2_offset_on_the_quadruple_tank_goes_with_q2_zero():
         offsets[label] = settled_offset(trial)
     assert np.all(offsets["Q2"] > 0.015)  # short of the reference
     assert np.all(np.abs(offsets["Q_delta"]) < 0.2 * offsets["Q2"].min())
+
+
+def _gain_controller(**kw):
+    """y(k+1) = y(k) + b u(k) with f0 = y(k) known and b_hat = 1 held
+    (P0 = 1e-12, Q_rho = 0): a model that is right but for a bias."""
+    gain = da.BasisApproximator(
+        lambda x: np.zeros((*np.shape(x)[:-1], 0)),
+        lambda x: np.ones((*np.shape(x)[:-1], 1)),
+        s=1,
+        n=1,
+        p=0,
+        n_f=0,
+        n_g=1,
+    )
+    return da.DualIDCController(
+        1,
+        1,
+        0,
+        approximator=gain,
+        f0=lambda x: np.asarray(x)[..., -1:],
+        mode="hce",
+        Q2=1e-9,
+        Q_rho=np.zeros((1, 1)),
+        P0=1e-12,
+        z0_bound=0.0,
+        z0_center=1.0,
+        dt=1.0,
+        **kw,
+    )
+
+
+def _bias_run(ctrl, d=0.2, steps=40, lost=()):
+    oc, y, errors = da.OnlineController(ctrl), np.array([0.0]), []
+    for k in range(steps):
+        u = oc.step(None if k in lost else y, np.array([1.0]))
+        y = y + u + d  # the plant: b = 1 and a bias d the model lacks
+        errors.append(1.0 - y[0])
+    return np.array(errors), oc
+
+
+def test_integral_action_removes_the_offset_of_a_biased_model():
+    """I_{k+1} = (1 - Ki) I_k - d settles at -d / Ki, where y = y_d."""
+    plain, _ = _bias_run(_gain_controller())
+    np.testing.assert_allclose(plain[5:], -0.2, atol=1e-9)  # offset -d for ever
+    ki = 0.5
+    errors, oc = _bias_run(_gain_controller(Ki=ki))
+    # the error recursion by hand: errors[k] = e_{k+1} = y_d - y_{k+1};
+    # e_1 = -d (nothing integrated yet), then e_{k+1} = -Ki I_k - d with
+    # I_k = e_1 + ... + e_k
+    expect = [-0.2]
+    integral = expect[0]
+    for _ in range(39):
+        e = -ki * integral - 0.2
+        integral += e
+        expect.append(e)
+    np.testing.assert_allclose(errors, expect, atol=1e-9)
+    assert abs(errors[-1]) < 1e-9
+    assert oc.state.integral[0] == pytest.approx(-0.2 / ki, abs=1e-9)
+
+
+def test_no_integral_gain_is_the_controller_without_it():
+    a, b = _gain_controller(), _gain_controller(Ki=0.0)
+    assert a.nstates == b.nstates and "integral[0]" not in a.state_labels
+    with_ki = _gain_controller(Ki=0.3)
+    assert with_ki.nstates == a.nstates + 2
+    assert with_ki.state_labels[-2:] == ["integral[0]", "r_prev[0]"]
+    for bad in (-0.1, 2.0):
+        with pytest.raises(ValueError, match="'Ki' parameter of DualIDCController"):
+            _gain_controller(Ki=bad)
+
+
+def test_integral_action_holds_through_a_lost_sample_and_in_python_control():
+    errors, oc = _bias_run(_gain_controller(Ki=0.5), lost=(10,))
+    assert abs(errors[-1]) < 1e-6 and oc.counts["n_lost"] == 1
+    ctrl = _gain_controller(Ki=0.5, name="c")
+    plant = da.affine_plant(
+        lambda x: x + 0.2, lambda x: np.ones((*x.shape, 1)), s=1, dt=1.0
+    )
+    loop = da.closed_loop(plant, ctrl)
+    T, n = np.arange(30.0), 30
+    x0 = np.concatenate([[0.0], ctrl.initial_state()])
+    resp = ct.input_output_response(loop, T, np.vstack([np.ones(n), np.zeros(n)]), x0)
+    native = da.run_closed_loop(plant, ctrl, np.ones((1, n + 1)), np.zeros((1, n)))
+    np.testing.assert_allclose(resp.outputs[0], native.y[0], rtol=0, atol=1e-12)
+    assert abs(1.0 - native.y[0, -1]) < 1e-6

@@ -36,6 +36,7 @@ from ..model.nominal import NominalModel
 from .idc import (
     MODES,
     check_input_change,
+    check_integral_gain,
     q3_for_mode,
     solve_law,
     validate_weighting,
@@ -124,6 +125,11 @@ class IDCState(NamedTuple):
     evaluation : NamedTuple or None
         The estimator's ``evaluate(z, P, x_prev)`` if known (not packed into
         the I/O system's state vector: a cache).
+    integral : ndarray, shape (..., s), or None
+        With integral action: sum_{j=1}^{k-1} (y_d,j - y_j), the integrated
+        tracking error (None without it).
+    r_prev : ndarray, shape (..., s), or None
+        With integral action: y_d,k, the reference given at step k-1.
     """
 
     z: np.ndarray
@@ -134,6 +140,8 @@ class IDCState(NamedTuple):
     counts: np.ndarray
     substituted: np.ndarray
     evaluation: tuple | None = None
+    integral: np.ndarray | None = None
+    r_prev: np.ndarray | None = None
 
 
 class SquareRootIDCState(NamedTuple):
@@ -145,7 +153,7 @@ class SquareRootIDCState(NamedTuple):
         z_{k|k-1}.
     S : ndarray, shape (..., N, N)
         Lower-triangular factor of P_{k|k-1} = S S' (the filter never forms P).
-    x_prev, u_prev, k, counts, substituted, evaluation
+    x_prev, u_prev, k, counts, substituted, evaluation, integral, r_prev
         As in :class:`IDCState`.
     """
 
@@ -157,6 +165,8 @@ class SquareRootIDCState(NamedTuple):
     counts: np.ndarray
     substituted: np.ndarray
     evaluation: tuple | None = None
+    integral: np.ndarray | None = None
+    r_prev: np.ndarray | None = None
 
 
 #: The state type by what the estimator keeps: the covariance P or its factor S.
@@ -186,6 +196,10 @@ class IDCCore:
         Diagonal of the input-change weight Q_Delta: the law also penalises
         u_k - u_{k-1}, with u_{k-1} the applied input of the state's
         ``u_prev`` (:func:`~dualadapt.idc_solve`). None: the law (11).
+    ki : ndarray, shape (s,), or None
+        Diagonal of the integral gain K_i: the law tracks
+        y_d,k+1 + K_i sum_{j<=k} (y_d,j - y_j) (:meth:`advance`). None: no
+        integral action (and no integral in the state).
     """
 
     layout: NetworkLayout
@@ -198,6 +212,7 @@ class IDCCore:
     u_max: float | None = None
     z0_center: float = 0.0
     q_delta: np.ndarray | None = None
+    ki: np.ndarray | None = None
 
     #: python-control ``params`` that may change at simulation time.
     param_names = ("mode", "Q3", "u_max", "Q_delta")
@@ -232,8 +247,9 @@ class IDCCore:
 
     @property
     def state_fields(self) -> tuple:
-        """The packed state: z_hat, P, x, u_prev, k, the three counters and
-        the regressors still to come that hold a substituted output."""
+        """The packed state: z_hat, P, x, u_prev, k, the three counters, the
+        regressors still to come that hold a substituted output, and with
+        integral action the integrated error and the last reference."""
         N, s, dx = self.layout.n_weights, self.layout.s, self.layout.regressor.dim
         return (
             StateField("z", (N,), label="z_hat"),
@@ -243,6 +259,10 @@ class IDCCore:
             StateField("k", (), integer=True),
             StateField("counts", (3,), labels=("n_lost", "n_skipped", "n_repaired")),
             StateField("substituted", ()),
+        ) + (
+            ()
+            if self.ki is None
+            else (StateField("integral", (s,)), StateField("r_prev", (s,)))
         )
 
     def with_params(self, mode=None, Q3=None, u_max=_KEEP, Q_delta=_KEEP) -> IDCCore:
@@ -461,6 +481,9 @@ class IDCCore:
         P0 = self.estimator.initial_covariance(self.P0)  # P_0, or its factor
         P = np.broadcast_to(P0, (*batch, *P0.shape)).copy()
         zeros = np.zeros
+        integral = {}
+        if self.ki is not None:  # nothing integrated yet; y_d,0 is unknown
+            integral = {"integral": zeros((*batch, s)), "r_prev": zeros((*batch, s))}
         return self.state_type(
             z0,
             P,
@@ -469,7 +492,28 @@ class IDCCore:
             0,
             zeros((*batch, 3)),
             zeros(batch),
+            **integral,
         )
+
+    def _integrate(self, state, y, y_d) -> dict:
+        """The integral fields after step k: the error y_d,k - y_k added.
+
+        Integral action as a shift of the reference: the law tracks
+        y_d,k+1 + K_i I_k with I_k = sum_{j=1}^{k} (y_d,j - y_j). With a
+        model right but for a constant bias d, y_{k+1} = y_d,k+1 + K_i I_k
+        + d, so I_{k+1} = (1 - K_i) I_k - d: for 0 < K_i < 2 it settles at
+        -d / K_i, where the error is zero. The error is not integrated
+        where y_k was lost, nor while the last applied input sat at the
+        bound (conditional integration against wind-up).
+        """
+        integral = state.integral
+        if state.k >= 1:  # y_d,k is known
+            error = state.r_prev - y  # y_d,k - y_k
+            hold = is_lost(y)
+            if self.u_max is not None:
+                hold = hold | (np.abs(state.u_prev) >= self.u_max).any(axis=-1)
+            integral = integral + np.where(hold[..., None], 0.0, error)
+        return {"integral": integral, "r_prev": np.asarray(y_d, dtype=float)}
 
     def advance(self, state: IDCState, y, y_d):
         """One sample: :meth:`step` on an :class:`IDCState`.
@@ -492,13 +536,17 @@ class IDCCore:
         P = state[1]  # P, or its factor S (SquareRootIDCState.S)
         if state.k == 0:
             check_initial_covariance(self.estimator.covariance(P), "DualIDCController")
+        target, integral = y_d, {}
+        if self.ki is not None:
+            integral = self._integrate(state, y, y_d)
+            target = y_d + self.ki * integral["integral"]  # shifted y_d,k+1
         res = self.step(
             state.z,
             P,
             state.x_prev,
             state.u_prev,
             y,
-            y_d,
+            target,
             correct=state.k >= 1,
             evaluation=state.evaluation,
             substituted=state.substituted,
@@ -526,6 +574,7 @@ class IDCCore:
             counts,
             res.substituted,
             res.evaluation,
+            **integral,
         )
         innovation = None if res.correction is None else res.correction.innovation
         trace_P = self.estimator.covariance(res.P).trace(axis1=-2, axis2=-1)
@@ -607,6 +656,14 @@ class DualIDCController(PolicyIOSystem):
         the law). Q2 may then be 0 where Q_delta is positive, which removes
         the steady tracking offset that Q2 causes. Default None (or 0): no
         such term, the law (11) exactly.
+    Ki : float or array_like, shape (s, s), optional
+        Diagonal integral gain >= 0 (ours, not the paper's): the law tracks
+        y_d,k+1 + Ki sum_{j<=k} (y_d,j - y_j) instead of y_d,k+1, which
+        removes a steady offset that a biased model or Q2 leaves
+        (:meth:`IDCCore.advance`; 0 < Ki_ii < 2, e.g. 0.1 to 0.5 on a
+        noisy plant). Not integrated while y_k is lost or the last input
+        sat at ``u_max``. Default None: no integral action and no integral
+        in the state.
     R : float or array_like, shape (s, s), optional
         Output-noise covariance R_eps (default 0.0015 I).
     Q_rho : float or array_like, shape (N, N), optional
@@ -706,6 +763,7 @@ class DualIDCController(PolicyIOSystem):
         Q2=None,
         Q3=None,
         Q_delta=None,
+        Ki=None,
         R=None,
         Q_rho=None,
         P0=None,
@@ -738,6 +796,7 @@ class DualIDCController(PolicyIOSystem):
         Q2 = preset.Q2 * np.eye(s) if Q2 is None else Q2
         Q3 = Q3m if Q3 is None else Q3
         q_delta = check_input_change(Q_delta, s, owner)
+        ki = check_integral_gain(Ki, s, owner)
         q1, q2, q3 = validate_weighting(Q1, Q2, Q3, s, owner, q_delta=q_delta)
         R = check_covariance(preset.R * np.eye(s) if R is None else R, s, "R", owner)
         Q_rho = preset.Q_RHO * np.eye(N) if Q_rho is None else Q_rho
@@ -766,6 +825,7 @@ class DualIDCController(PolicyIOSystem):
             u_max,
             z0_center,
             q_delta,
+            ki,
         )
         super().__init__(
             self.core,

@@ -37,6 +37,7 @@ __all__ = [
     "LawTerms",
     "ce_weighting",
     "check_input_change",
+    "check_integral_gain",
     "idc_solve",
     "linearised_control_law",
     "linearised_law_terms",
@@ -127,6 +128,32 @@ def check_input_change(Q_delta, s: int, owner: str) -> np.ndarray | None:
         return None
     q_delta = np.diag(check_diagonal(Q_delta, s, "Q_delta", owner, sign="nonnegative"))
     return q_delta if q_delta.any() else None
+
+
+def check_integral_gain(Ki, s: int, owner: str) -> np.ndarray | None:
+    """Diagonal of the integral gain K_i, or None for no integral action.
+
+    Parameters
+    ----------
+    Ki : float or array_like, shape (s, s), or None
+        Diagonal with elements in [0, 2) (a real number c: c I); the
+        integrated error converges for 0 < K_i < 2 (see
+        :meth:`~dualadapt.IDCCore.advance`). None or zero: no integral
+        action.
+    s : int
+    owner : str
+        Class name for error messages.
+
+    Returns
+    -------
+    ki : ndarray, shape (s,), or None
+    """
+    if Ki is None:
+        return None
+    ki = np.diag(check_diagonal(Ki, s, "Ki", owner, sign="nonnegative"))
+    if np.any(ki >= 2.0):
+        raise parameter_error("Ki", owner, "have diagonal elements in [0, 2)", Ki)
+    return ki if ki.any() else None
 
 
 def ce_weighting(Q1, Q2, s: int, owner: str, *, q_delta=None):
