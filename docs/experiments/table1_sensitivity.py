@@ -27,6 +27,9 @@ TABLE = [n for n in mc.CONTROLLERS if n != "Known-model"]
 
 
 def _stats_row(label, cost):
+    # over every finite cost: a runaway past the output bound keeps its cost
+    # and weighs in here (the numbers quoted before the bound came in);
+    # Diverged counts the numerical breakdowns only
     finite = cost[np.isfinite(cost)]
     return (
         f"| {label} | {np.median(finite):.2f} | {np.mean(finite):.2f} "
