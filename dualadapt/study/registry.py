@@ -132,7 +132,7 @@ def controller_applies(name: str, scenario: Scenario) -> bool:
 
     A row such as Known-model (which needs the plant's true f and G) or the
     one-weight gain rows (s = n = 1, p = 0) applies to some problems only;
-    its factory says so by raising :class:`NotApplicable`.
+    its factory says so by raising ``NotApplicable`` (:mod:`dualadapt.study.registry`).
 
     Parameters
     ----------
@@ -143,7 +143,7 @@ def controller_applies(name: str, scenario: Scenario) -> bool:
     Returns
     -------
     bool
-        False where the factory raises :class:`NotApplicable`; any other
+        False where the factory raises ``NotApplicable``; any other
         error (an unknown name, a bad setting) propagates.
 
     Examples
