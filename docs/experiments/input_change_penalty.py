@@ -5,7 +5,8 @@ trials of ``da.run_study`` (seed 0, trial i from ``trial_seed(0, i)``; the
 script checks that its costs are run_study's), for the problem's settings
 (Q2 = 0.003 I, no input-change penalty), the paper's Q2 = 0.01 I, and the
 law with the penalty Q_Delta ||u_k - u_{k-1}||^2 (``Scenario.q_delta``):
-Q_Delta alone, and Q2 = 0 with a small grid of Q_Delta.
+Q_Delta alone, and Q2 = 0 with a small grid of Q_Delta; and, for the IDC
+rows, integral action (``DualIDCController(Ki=...)``).
 
 Over the settled samples of the second half (the last 25 samples, 50 s,
 before each reference switch, and the last 25 of the run; the 10 s lag
@@ -35,6 +36,7 @@ costs.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -53,15 +55,23 @@ SETTINGS = {
     "Q2 = 0, Q_Delta = 0.01 I": {"q2": 0.0, "q_delta": 0.01},
     "Q2 = 0, Q_Delta = 0.03 I": {"q2": 0.0, "q_delta": 0.03},
     "Q2 = 0, Q_Delta = 0.1 I": {"q2": 0.0, "q_delta": 0.1},
+    # integral action (DualIDCController's Ki; the IDC rows only)
+    "Ki = 0.1 I": {"ki": 0.1},
+    "Ki = 0.3 I": {"ki": 0.3},
+    "Q2 = 0.003 I, Q_Delta = 0.01 I, Ki = 0.1 I": {"q_delta": 0.01, "ki": 0.1},
 }
 
 #: Settled samples: this many before each reference switch.
 SETTLED = 25
 
 
-def run_trials(name: str, scenario, trials: int, seed: int = 0):
-    """The trials ``0 .. trials - 1`` of ``run_study`` for row ``name``."""
+def run_trials(name: str, scenario, trials: int, seed: int = 0, ki=None):
+    """The trials ``0 .. trials - 1`` of ``run_study`` for row ``name``
+    (with integral gain ``ki`` I on an IDC row: the same trials otherwise)."""
     plant, ctrl = scenario.plant(), da.build_controller(name, scenario)
+    if ki is not None:
+        core = replace(ctrl.core, ki=np.full(scenario.s, float(ki)))
+        ctrl = da.PolicyIOSystem(core, dt=ctrl.dt)
     seeds = [trial_seed(seed, t) for t in range(trials)]
     streams = [trial_streams(q) for q in seeds]
     sizes = (scenario.s, scenario.n_steps, scenario.noise_var)
@@ -152,9 +162,13 @@ def main(argv=None):
     print("|---|---|" + "---|" * len(columns))
     for name in args.controllers:
         for label, changes in SETTINGS.items():
+            changes = dict(changes)
+            ki = changes.pop("ki", None)
+            if ki is not None and not name.startswith(("UKF", "EKF", "SRUKF")):
+                continue  # integral action is the IDC controllers'
             scenario = da.Scenario.for_problem(problem, **noise, **changes)
-            trial = run_trials(name, scenario, args.trials)
-            if args.check:
+            trial = run_trials(name, scenario, args.trials, ki=ki)
+            if args.check and ki is None:
                 ref = da.run_study(
                     scenario, [name], trials=args.trials, seed=0, jobs=1
                 ).costs[name]
