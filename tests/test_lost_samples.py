@@ -14,6 +14,7 @@ from dualadapt.control.lost_samples import (
     correction_allowed,
     regressor_holds_substitute,
     substitute_lost,
+    withhold_from_correction,
 )
 from dualadapt.problems.astrom_helmersson import INTEGRATOR
 from dualadapt.study.registry import build_controller
@@ -150,3 +151,11 @@ def test_the_rule_counts_the_regressors_that_hold_a_substitute():
     y = np.array([[1.0], [np.nan]])
     out = substitute_lost(y, np.array([False, True]), np.array([[9.0], [2.0]]))
     np.testing.assert_array_equal(out, [[1.0], [2.0]])
+    # what the correction sees: NaN where x_{k-1} holds a substitute
+    seen = withhold_from_correction(np.array([[1.0], [2.0]]), np.array([0, 2]))
+    np.testing.assert_array_equal(seen, [[1.0], [np.nan]])
+    clean = np.array([[1.0], [2.0]])
+    assert withhold_from_correction(clean, np.zeros(2)) is clean  # no copy
+    assert (
+        regressor_holds_substitute(count := np.zeros(2), np.zeros(2, bool), 2) is count
+    )

@@ -46,6 +46,7 @@ from .lost_samples import (
     is_lost,
     regressor_holds_substitute,
     substitute_lost,
+    withhold_from_correction,
 )
 from .online import OnlineController
 from .policy import (
@@ -94,6 +95,7 @@ __all__ = [
     "regressor_holds_substitute",
     "replace_applied_input",
     "substitute_lost",
+    "withhold_from_correction",
     "idc_solve",
     "linearised_control_law",
     "linearised_law_terms",

@@ -41,7 +41,12 @@ from .idc import (
     solve_law,
     validate_weighting,
 )
-from .lost_samples import is_lost, regressor_holds_substitute, substitute_lost
+from .lost_samples import (
+    is_lost,
+    regressor_holds_substitute,
+    substitute_lost,
+    withhold_from_correction,
+)
 from .policy import (
     Diagnostics,
     PolicyIOSystem,
@@ -410,13 +415,12 @@ class IDCCore:
         """
         info = None
         lost = is_lost(y)
-        held = np.asarray(substituted) > 0  # x_{k-1} holds a prediction
         y_in_x = y
         if correct:
             if evaluation is None:
                 evaluation = self.evaluate(z, P, x_prev)[0]
             # no correction that pairs y_k with a predicted sample in x_{k-1}
-            y_seen = np.where(held[..., None], np.nan, y) if held.any() else y
+            y_seen = withhold_from_correction(y, substituted)
             z, P, info = self.correct(z, P, evaluation, u_prev, y_seen)
             if lost.any():  # y_{k|k-1} stands in for a lost y_k in x_k
                 y_hat = predicted_output(info, evaluation, u_prev)
@@ -426,9 +430,8 @@ class IDCCore:
                 y, lost, self.layout.regressor.latest_output(x_prev)
             )
         x = self.layout.regressor.shift(x_prev, y_in_x, u_prev)  # x_k
-        if lost.any() or held.any():
-            n = self.layout.regressor.n
-            substituted = regressor_holds_substitute(substituted, lost, n)
+        n = self.layout.regressor.n
+        substituted = regressor_holds_substitute(substituted, lost, n)
         evaluation, P, repaired = self.evaluate(z, P, x)
         u = self.law(evaluation, y_d, u_prev)  # u_prev: the applied u_{k-1}
         return StepResult(u, z, P, x, evaluation, info, lost, repaired, substituted)

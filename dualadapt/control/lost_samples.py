@@ -35,6 +35,7 @@ __all__ = [
     "is_lost",
     "regressor_holds_substitute",
     "substitute_lost",
+    "withhold_from_correction",
 ]
 
 
@@ -91,9 +92,35 @@ def regressor_holds_substitute(count: np.ndarray, lost: np.ndarray, n: int):
     Returns
     -------
     ndarray of int, shape (...)
-        n where y_k was lost, else ``count - 1`` floored at 0.
+        n where y_k was lost, else ``count - 1`` floored at 0; ``count``
+        itself where nothing is lost and nothing held (the common step).
     """
+    if not np.any(lost) and not np.any(count):
+        return count
     return np.where(lost, n, np.maximum(np.asarray(count) - 1, 0))
+
+
+def withhold_from_correction(y: np.ndarray, count_prev) -> np.ndarray:
+    """y_k as a predictive correction may see it (rule 2): NaN where x_{k-1}
+    holds a substitute, so the filter skips that correction as it skips a
+    lost sample.
+
+    Parameters
+    ----------
+    y : ndarray, shape (..., s)
+        Measurements y_k.
+    count_prev : ndarray of int, shape (...)
+        :func:`regressor_holds_substitute` after step k-1.
+
+    Returns
+    -------
+    ndarray, shape (..., s)
+        ``y`` itself where no regressor holds a substitute (no copy).
+    """
+    held = np.asarray(count_prev) > 0
+    if not held.any():
+        return y
+    return np.where(held[..., None], np.nan, y)
 
 
 def correction_allowed(count_prev: np.ndarray, lost: np.ndarray) -> np.ndarray:

@@ -422,9 +422,7 @@ class MFACPolicy:
             fired = np.any(reset & (self.Phi1 != 0), axis=(-2, -1))
             counts[..., 1] += step & fired
             innovation = np.where(step[..., None], innovation, np.nan)
-        substituted = state.substituted
-        if lost.any() or np.any(substituted):
-            substituted = regressor_holds_substitute(substituted, lost, 1)
+        substituted = regressor_holds_substitute(state.substituted, lost, 1)
         u = mfac_law(Phi, state.u_prev, y_seen, y_d, self.rho, self.lambda_)
         u = bound_input(u, self.u_max)
         new_state = MFACState(

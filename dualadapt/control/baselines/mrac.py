@@ -381,9 +381,7 @@ class MRACPolicy:
             step = correction_allowed(state.substituted, lost)
             theta = np.where(step[..., None], adapted, theta)
             innovation = np.where(lost, np.nan, e)
-        substituted = state.substituted
-        if lost.any() or np.any(substituted):
-            substituted = regressor_holds_substitute(substituted, lost, 1)
+        substituted = regressor_holds_substitute(state.substituted, lost, 1)
         phi = _regressor(r, y, self.offset)  # phi(k)
         u = bound_input(np.sum(theta * phi, axis=-1), self.u_max)
         new = MRACState(

@@ -311,11 +311,9 @@ class NNGDCEPolicy:
         # y_hat_k stands in for a lost y_k in x_k (lost_samples, rule 1)
         y_in_x = substitute_lost(y, lost, y_hat)
         x = layout.regressor.shift(state.x_prev, y_in_x, state.u_prev)  # x_k
-        substituted = state.substituted
-        if lost.any() or np.any(substituted):
-            substituted = regressor_holds_substitute(
-                substituted, lost, layout.regressor.n
-            )
+        substituted = regressor_holds_substitute(
+            state.substituted, lost, layout.regressor.n
+        )
         evaluation = layout.jacobians(z, x)  # f~, G~ for the law; reused next step
         u = idc_solve(  # (11), CE (with Q_Delta: the change from u_{k-1} too)
             evaluation[0],

@@ -23,7 +23,12 @@ from ..._validation import (
 from ...estimation.rls import RLSFilter, arx_regressor, arx_split, rls_correct
 from ...model.affine import RegressorLayout
 from ..idc import ce_weighting, check_input_change, idc_solve
-from ..lost_samples import is_lost, regressor_holds_substitute, substitute_lost
+from ..lost_samples import (
+    is_lost,
+    regressor_holds_substitute,
+    substitute_lost,
+    withhold_from_correction,
+)
 from ..policy import (
     Diagnostics,
     PolicyIOSystem,
@@ -243,7 +248,6 @@ class RLSCEPolicy:
         theta, P, innovation = state.theta, state.P, None
         y = np.asarray(y, float)
         lost = is_lost(y)
-        held = np.asarray(state.substituted) > 0  # x_{k-1} holds a prediction
         y_in_x = y
         if state.k == 0:
             check_initial_covariance(P, "RLSCEController")
@@ -255,17 +259,15 @@ class RLSCEPolicy:
             phi = arx_regressor(state.x_prev, state.u_prev)  # phi_{k-1}
             # no correction pairs y_k with a predicted sample in phi_{k-1}: a
             # NaN makes rls_correct skip it (theta kept, P + Q_theta)
-            y_seen = np.where(held[..., None], np.nan, y) if held.any() else y
+            y_seen = withhold_from_correction(y, state.substituted)
             theta, P, info = rls_correct(theta, P, phi, y_seen, self.R, self.Q_theta)
             innovation = info.innovation
             # y_{k|k-1} = Theta' phi_{k-1} stands in for a lost y_k in x_k
             y_in_x = substitute_lost(y, lost, info.y_hat)
         x = self.regressor.shift(state.x_prev, y_in_x, state.u_prev)  # x_k
-        substituted = state.substituted
-        if lost.any() or held.any():
-            substituted = regressor_holds_substitute(
-                substituted, lost, self.regressor.n
-            )
+        substituted = regressor_holds_substitute(
+            state.substituted, lost, self.regressor.n
+        )
         u = rls_ce_law(theta, x, y_d, self.q1, self.q2, self.q_delta, state.u_prev)
         u = bound_input(u, self.u_max)
         new = RLSState(theta, P, x, u, state.k + 1, substituted)

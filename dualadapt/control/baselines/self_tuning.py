@@ -486,9 +486,7 @@ class STRPolicy:
             innovation = np.where(good, eps, np.nan)
             new_design, defined = self.design(theta)
             design = np.where(defined[..., None], new_design, design)
-        substituted = state.substituted
-        if lost.any() or np.any(substituted):
-            substituted = regressor_holds_substitute(substituted, lost, self.n_a)
+        substituted = regressor_holds_substitute(state.substituted, lost, self.n_a)
         n_a = self.n_a
         y_prev, u_prev = -phi[..., 0], phi[..., n_a]
         u = str_law(design, y, y_prev, u_prev, r, state.r_prev)
