@@ -108,6 +108,10 @@ _PUBLIC = {
     "trial_noise": "study",
     "trial_streams": "study",
     "Trial": "study",
+    "tune": "study",
+    "TuningResult": "study",
+    "read_settings": "study",
+    "write_settings": "study",
     # report
     "plot_controls": "report",
     "plot_cost_distribution": "report",

@@ -1,4 +1,5 @@
-"""The ``dualadapt`` command: ``table1``, ``study``, ``problems``, ``figure2``.
+"""The ``dualadapt`` command: ``table1``, ``study``, ``tune``, ``problems``,
+``figure2``.
 
 Every bad argument is answered with one line and exit code 2 before any
 computation starts.
@@ -124,12 +125,20 @@ def _scheduler(text: str) -> str:
     )
 
 
-def _run_options(cmd, chunk: int, out: Path | None) -> None:
-    """The options every Monte Carlo command shares."""
-    cmd.add_argument(
-        "--trials", type=_positive_int, default=500, help="trials per controller"
-    )
-    cmd.add_argument("--seed", type=_nonnegative_int, default=0, help="root seed")
+def _run_options(
+    cmd,
+    chunk: int | None,
+    out: Path | None,
+    *,
+    trials: int = 500,
+    seed: int = 0,
+    trials_help: str = "trials per controller",
+    resume_help: str = "reuse finished chunks in --out",
+    out_help: str = " (None: results/NAME, NAME the problem's name)",
+) -> None:
+    """The options every Monte Carlo command shares (``--chunk`` if ``chunk``)."""
+    cmd.add_argument("--trials", type=_positive_int, default=trials, help=trials_help)
+    cmd.add_argument("--seed", type=_nonnegative_int, default=seed, help="root seed")
     cmd.add_argument(
         "--jobs",
         type=_positive_int,
@@ -140,8 +149,7 @@ def _run_options(cmd, chunk: int, out: Path | None) -> None:
         "--out",
         type=Path,
         default=out,
-        help="output directory"
-        + ("" if out else " (None: results/NAME, NAME the problem's name)"),
+        help="output directory" + ("" if out else out_help),
     )
     cmd.add_argument(
         "--scheduler",
@@ -150,15 +158,14 @@ def _run_options(cmd, chunk: int, out: Path | None) -> None:
         help="'local-dask' or a Dask scheduler address tcp://host:port "
         "(None: a local process pool)",
     )
-    cmd.add_argument(
-        "--resume", action="store_true", help="reuse finished chunks in --out"
-    )
-    cmd.add_argument(
-        "--chunk",
-        type=_positive_int,
-        default=chunk,
-        help="trials per unit of work and checkpoint",
-    )
+    cmd.add_argument("--resume", action="store_true", help=resume_help)
+    if chunk is not None:
+        cmd.add_argument(
+            "--chunk",
+            type=_positive_int,
+            default=chunk,
+            help="trials per unit of work and checkpoint",
+        )
     cmd.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -224,6 +231,58 @@ def _build_parser() -> argparse.ArgumentParser:
         "true model)",
     )
     _y_bound_option(st)
+    st.add_argument(
+        "--settings",
+        type=Path,
+        default=None,
+        help="a settings file (settings.json of `dualadapt tune`, chosen on "
+        "this problem): each row it names runs with its settings",
+    )
+
+    from .study.tuning import TUNING_SEED
+
+    tu = sub.add_parser(
+        "tune",
+        help="tune each row with the same budget of evaluations (Optuna)",
+        description="Equal-budget tuning: each row gets BUDGET evaluations of "
+        "TRIALS training trials (root seed SEED, disjoint from the reported "
+        "studies' 0 and 1), the first its default, the others chosen by "
+        "Optuna's TPE sampler; a setting scores the median training cost, a "
+        "diverged trial counting as inf. Writes OUT/settings.json (for "
+        "`dualadapt study --settings`) after each row, and one Optuna journal "
+        "per row in OUT/journals, so --resume continues an interrupted run. "
+        'Needs Optuna: pip install "dualadapt[tune]".',
+        formatter_class=_HelpFormatter,
+    )
+    tu.add_argument(
+        "problem",
+        help="a name from `dualadapt problems`, or a .py file that defines "
+        "`study = ...` (a Scenario or Problem) and optionally `controllers`",
+    )
+    _run_options(
+        tu,
+        None,
+        None,
+        trials=20,
+        seed=TUNING_SEED,
+        trials_help="training trials per evaluation",
+        resume_help="continue the tuning journals in --out up to --budget",
+        out_help=" (None: results/NAME/tuning, NAME the problem's name)",
+    )
+    tu.add_argument(
+        "--controllers",
+        default=None,
+        help="comma-separated rows to tune, each with a search space (None: "
+        "the UKF and EKF rows and RLS-CE); the dual and IDC rows tune q2, p0, "
+        "q_rho, z0_bound, q_delta, RLS-CE q2, q_delta, the baselines MRAC, "
+        "STR, MFAC, NN-GD-CE and GPC their constructors' arguments",
+    )
+    tu.add_argument(
+        "--budget",
+        type=_positive_int,
+        default=20,
+        help="evaluations per row, the same for every row",
+    )
 
     f2 = sub.add_parser(
         "figure2",
@@ -268,7 +327,7 @@ def _known_controllers(names, parser, where: str) -> list[str]:
     return names
 
 
-def _run(args, parser, scenario, names, files) -> int:
+def _run(args, parser, scenario, names, files, settings=None) -> int:
     """Run a study, write its files, print its table; errors exit 2 early."""
     from .study import montecarlo
     from .study.checkpoints import ResumeMismatch
@@ -279,7 +338,7 @@ def _run(args, parser, scenario, names, files) -> int:
     # folder is made: the plant, its signals and reference, each row
     subject = "argument problem" if args.command == "study" else "argument"
     try:
-        names = montecarlo.check_study(scenario, names)
+        names = montecarlo.check_study(scenario, names, settings)
     except NotApplicable as exc:
         parser.error(f"argument --controllers: {exc}")
     except (ValueError, TypeError) as exc:
@@ -311,6 +370,7 @@ def _run(args, parser, scenario, names, files) -> int:
             scheduler=args.scheduler,
             progress=progress,
             chunk=args.chunk,
+            settings=settings,
         )
     except ResumeMismatch as exc:  # raised before any trial runs
         if bar is not None:
@@ -395,10 +455,10 @@ def load_study(path: Path):
     return module.study, None if controllers is None else list(controllers)
 
 
-def _study(args, parser) -> int:
+def _target(args, parser):
+    """The scenario and the rows of ``args.problem`` (a name or a .py file)."""
     from ._validation import did_you_mean
     from .problems import PROBLEMS
-    from .report import study_files
     from .study.problem import Problem
     from .study.scenario import Scenario
 
@@ -432,10 +492,121 @@ def _study(args, parser) -> int:
             f"argument problem: `study` must be a Scenario or a Problem, "
             f"got {type(study).__name__}"
         )
+    return study, names
+
+
+def _study(args, parser) -> int:
+    from .report import study_files
+    from .study.tuning import read_settings
+
+    study, names = _target(args, parser)
     if args.out is None:  # the problem's name, whatever the file is called
         args.out = Path("results") / study.problem.name
     study = _with_y_bound(study, args.y_bound)
-    return _run(args, parser, study, names, study_files)
+    settings = None
+    if args.settings is not None:
+        try:
+            settings = read_settings(args.settings, problem=study)
+        except (OSError, ValueError, TypeError) as exc:
+            parser.error(f"argument --settings: {exc}")
+    return _run(args, parser, study, names, study_files, settings)
+
+
+def _setting_text(setting: dict) -> str:
+    """``q2=0.05, lam=0.97`` for a row's setting; ``default`` for none."""
+    values = {**setting["scenario"], **setting["controller"]}
+    if not values:
+        return "default"
+    return ", ".join(
+        f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+        for k, v in values.items()
+    )
+
+
+def _tune(args, parser) -> int:
+    from .study import montecarlo
+    from .study.checkpoints import ResumeMismatch
+    from .study.registry import NotApplicable
+    from .study.tuning import SEARCH_SPACES, tune
+
+    study, names = _target(args, parser)
+    if names is None:
+        names = [
+            n for n in montecarlo.default_controllers(study) if SEARCH_SPACES.get(n)
+        ]
+    empty = [n for n in names if not SEARCH_SPACES.get(n)]
+    if empty:
+        parser.error(
+            f"argument --controllers: {', '.join(empty)} has nothing to tune; "
+            "choose rows with a search space: "
+            + ", ".join(n for n, space in SEARCH_SPACES.items() if space)
+        )
+    try:
+        montecarlo.check_study(study, names)
+    except NotApplicable as exc:
+        parser.error(f"argument --controllers: {exc}")
+    except (ValueError, TypeError) as exc:
+        parser.error(f"argument problem: {exc}")
+    if args.out is None:
+        args.out = Path("results") / study.problem.name / "tuning"
+    why = _writable_dir(args.out)
+    if why:
+        parser.error(f"argument --out: cannot write to {args.out}: {why}")
+
+    bar = None
+    progress = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        def progress(done, total):  # first called once every check has passed
+            nonlocal bar
+            if bar is None:
+                bar = tqdm(total=total, unit="eval", file=sys.stderr)
+            bar.n = done
+            bar.refresh()
+
+    try:
+        result = tune(
+            study,
+            names,
+            args.budget,
+            args.trials,
+            args.seed,
+            out=args.out,
+            resume=args.resume,
+            jobs=args.jobs,
+            scheduler=args.scheduler,
+            progress=progress,
+        )
+    except (ResumeMismatch, FileExistsError) as exc:  # before any evaluation
+        if bar is not None:
+            bar.close()
+        parser.error(f"argument --resume: {exc}")
+    except ImportError as exc:  # no Optuna: found before any evaluation
+        if "dualadapt[tune]" not in str(exc):
+            raise
+        if bar is not None:
+            bar.close()
+        parser.exit(2, f"{parser.prog}: error: {exc}\n")
+    finally:
+        if bar is not None:
+            bar.close()
+
+    print("| row | default median | best median | evaluation | setting |")
+    print("|---|---|---|---|---|")
+    for row in names:
+        best = min(result.history[row], key=lambda h: h["median"])
+        print(
+            f"| {row} | {result.default[row]:.4g} | {result.best[row]:.4g} "
+            f"| {best['evaluation']} | {_setting_text(result.settings[row])} |"
+        )
+    print(
+        f"\n{len(names)} rows x {args.budget} evaluations x {args.trials} trials "
+        f"(seed {args.seed}) in {result.wall_time:.1f} s; settings in "
+        f"{args.out / 'settings.json'} (dualadapt study {args.problem} "
+        f"--settings {args.out / 'settings.json'})"
+    )
+    return 0
 
 
 def _problems(args, parser) -> int:
@@ -512,6 +683,7 @@ def main(argv=None) -> int:
     commands = {
         "table1": _table1,
         "study": _study,
+        "tune": _tune,
         "problems": _problems,
         "figure2": _figure2,
     }

@@ -10,6 +10,7 @@
 - :mod:`.statistics`: summaries and paired comparisons.
 - :mod:`.gain_check`: before a study, does u_k show in y_{k+1} above the noise.
 - :mod:`.horizon`: the predictive law's horizon from the plant's held-step response.
+- :mod:`.tuning`: equal-budget tuning of the rows (Optuna) and the settings file.
 """
 
 from .gain_check import OneStepGainReport, check_one_step_gain
@@ -47,6 +48,17 @@ from .simulate import (
     trial_streams,
 )
 from .statistics import paired_comparison, summarise
+from .tuning import (
+    FORBIDDEN_FIELDS,
+    SEARCH_SPACES,
+    TUNING_SEED,
+    Tunable,
+    TuningResult,
+    check_settings,
+    read_settings,
+    tune,
+    write_settings,
+)
 
 __all__ = [
     "ALL_CONTROLLERS",
@@ -54,6 +66,11 @@ __all__ = [
     "FIGURE2_MODES",
     "PAPER",
     "PAPER_TABLE1",
+    "FORBIDDEN_FIELDS",
+    "SEARCH_SPACES",
+    "TUNING_SEED",
+    "Tunable",
+    "TuningResult",
     "OneStepGainReport",
     "Problem",
     "StudyResult",
@@ -63,6 +80,7 @@ __all__ = [
     "Trial",
     "build_controller",
     "check_one_step_gain",
+    "check_settings",
     "closed_loop",
     "DEFAULT_MAX_HORIZON",
     "held_step_response",
@@ -73,6 +91,7 @@ __all__ = [
     "draw_trial_inputs",
     "figure2_trials",
     "paired_comparison",
+    "read_settings",
     "plant_stream",
     "register_controller",
     "run_closed_loop",
@@ -85,4 +104,6 @@ __all__ = [
     "trial_noise",
     "trial_seed",
     "trial_streams",
+    "tune",
+    "write_settings",
 ]

@@ -42,6 +42,7 @@ from .simulate import (
     trial_streams,
 )
 from .statistics import paired_comparison, summarise
+from .tuning import check_settings, read_settings
 
 __all__ = [
     "CHUNK",
@@ -104,8 +105,9 @@ def trial_seed(seed: int, trial: int) -> np.random.SeedSequence:
     return np.random.SeedSequence(seed, spawn_key=(trial,))
 
 
-def _simulate_trials(name, scenario, seed, trials):
-    plant, ctrl = scenario.plant(), build_controller(name, scenario)
+def _simulate_trials(name, scenario, seed, trials, controller_settings=None):
+    plant = scenario.plant()
+    ctrl = build_controller(name, scenario, **(controller_settings or {}))
     streams = [trial_streams(trial_seed(seed, t)) for t in trials]
     sizes = (scenario.s, scenario.n_steps, scenario.noise_var)
     noise = np.array([trial_noise(noise_seq, *sizes) for noise_seq, _ in streams])
@@ -124,7 +126,14 @@ def _simulate_trials(name, scenario, seed, trials):
 _BREAKDOWNS = (np.linalg.LinAlgError, FloatingPointError)
 
 
-def run_unit(name: str, scenario: Scenario, seed: int, trials: Sequence[int]):
+def run_unit(
+    name: str,
+    scenario: Scenario,
+    seed: int,
+    trials: Sequence[int],
+    *,
+    controller_settings: dict | None = None,
+):
     """Costs of the trials ``trials`` of controller ``name``, batched.
 
     A trial diverges in two ways, and either never stops the unit:
@@ -152,6 +161,10 @@ def run_unit(name: str, scenario: Scenario, seed: int, trials: Sequence[int]):
         Root seed; trial t uses ``trial_seed(seed, t)``.
     trials : sequence of int
         Trial indices, simulated as one batch.
+    controller_settings : dict, optional
+        Keyword arguments of the row's factory
+        (``build_controller(name, scenario, **controller_settings)``); None
+        or empty: its defaults.
 
     Returns
     -------
@@ -166,12 +179,16 @@ def run_unit(name: str, scenario: Scenario, seed: int, trials: Sequence[int]):
     bound = scenario.output_bound()
     with threadpool_limits(1), np.errstate(all="ignore"):
         try:
-            cost, peak = _simulate_trials(name, scenario, seed, trials)
+            cost, peak = _simulate_trials(
+                name, scenario, seed, trials, controller_settings
+            )
         except _BREAKDOWNS:
             cost, peak = np.empty(len(trials)), np.zeros(len(trials))
             for i, t in enumerate(trials):
                 try:
-                    (cost[i],), (peak[i],) = _simulate_trials(name, scenario, seed, [t])
+                    (cost[i],), (peak[i],) = _simulate_trials(
+                        name, scenario, seed, [t], controller_settings
+                    )
                 except _BREAKDOWNS:
                     cost[i] = np.inf
         broke = ~np.isfinite(cost)
@@ -180,7 +197,10 @@ def run_unit(name: str, scenario: Scenario, seed: int, trials: Sequence[int]):
 
 
 def _run_unit_packed(args):
-    return run_unit(*args)
+    name, scenario, seed, trials, controller_settings = args
+    return run_unit(
+        name, scenario, seed, trials, controller_settings=controller_settings
+    )
 
 
 # -- the run --------------------------------------------------------------
@@ -205,7 +225,8 @@ class StudyResult:
     pairs : list[dict]
         Paired comparisons (see :func:`paired_comparison`).
     config : dict
-        Scenario, seed, trials, controllers, versions.
+        Scenario, seed, trials, controllers, versions; ``settings``, the
+        per-row settings, where the study applied any.
     wall_time : float
         Seconds the run took (this invocation only).
     files : dict[str, Path]
@@ -341,7 +362,9 @@ def default_controllers(scenario: Scenario) -> list[str]:
 
 
 def check_study(
-    scenario: Scenario, controllers: Sequence[str] | None = None
+    scenario: Scenario,
+    controllers: Sequence[str] | None = None,
+    settings: dict | None = None,
 ) -> list[str]:
     """Refuse a study that cannot run, before any trial runs or file is written.
 
@@ -358,6 +381,11 @@ def check_study(
         Registered names (:func:`~dualadapt.study.registry.controller_names`);
         default :func:`default_controllers`, found once the plant is known
         to fit the problem.
+    settings : dict, optional
+        Row -> ``{"scenario": {...}, "controller": {...}}``
+        (:func:`~dualadapt.study.check_settings`): a row is built on
+        ``scenario.with_(**scenario_part)`` with the controller part as its
+        factory's keyword arguments.
 
     Returns
     -------
@@ -381,10 +409,37 @@ def check_study(
     plant_signals(plant, problem.s, owner, **problem.signals)
     if controllers is None:
         controllers = default_controllers(scenario)
+    settings = settings or {}
     for name in controllers:
-        ctrl = build_controller(name, scenario)
+        row_scenario, kwargs = _row_setup(scenario, name, settings)
+        ctrl = build_controller(name, row_scenario, **kwargs)
         _plant_stepper(plant, ctrl, owner, **problem.signals)
     return list(controllers)
+
+
+def _row_setup(scenario: Scenario, name: str, settings: dict):
+    """The scenario and the factory's keyword arguments of row ``name``."""
+    row = settings.get(name)
+    if row is None:
+        return scenario, {}
+    changed = scenario.with_(**row["scenario"]) if row["scenario"] else scenario
+    return changed, dict(row["controller"])
+
+
+def _study_settings(settings, scenario, controllers, owner) -> dict:
+    """The checked settings of the rows a study runs (rows it does not run,
+    and rows with nothing set, left out)."""
+    if settings is None:
+        return {}
+    if isinstance(settings, (str, os.PathLike)):
+        rows = read_settings(settings, problem=scenario)
+    else:
+        rows = check_settings(settings, owner)
+    return {
+        name: rows[name]
+        for name in controllers
+        if name in rows and (rows[name]["scenario"] or rows[name]["controller"])
+    }
 
 
 def _run_study(
@@ -399,6 +454,7 @@ def _run_study(
     scheduler,
     progress,
     chunk,
+    settings=None,
     _owner,
 ) -> StudyResult:
     """:func:`run_study`, with the owner named in error messages."""
@@ -428,7 +484,8 @@ def _run_study(
         raise parameter_error(
             "controllers", owner, "name each controller once", controllers
         )
-    check_study(scenario, controllers)  # before any trial or file
+    settings = _study_settings(settings, scenario, controllers, owner)
+    check_study(scenario, controllers, settings)  # before any trial or file
 
     config = {
         "trials": trials,
@@ -437,6 +494,8 @@ def _run_study(
         "chunk": chunk,
         "scenario": scenario.to_dict(),
     }
+    if settings:  # absent without: the fingerprint of a plain study is kept
+        config["settings"] = settings
     # the chunks of a resumed run are checked against the configuration
     # before it gains its fingerprint and the versions
     checkpoints = None if out is None else Checkpoints(out, config, resume=resume)
@@ -470,7 +529,11 @@ def _run_study(
     order = sorted(
         todo, key=lambda u: (not u[0].startswith("UKF"), u[0].startswith("Known"))
     )
-    args = [(name, scenario, int(seed), unit_trials) for name, _, unit_trials in order]
+    rows = {name: _row_setup(scenario, name, settings) for name in controllers}
+    args = [
+        (name, rows[name][0], int(seed), unit_trials, rows[name][1])
+        for name, _, unit_trials in order
+    ]
     executor = make_executor(scheduler, jobs) if todo else make_executor(None, 1)
     try:
         for i, res in executor.map(_run_unit_packed, args):
@@ -514,6 +577,7 @@ def run_study(
     scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
     chunk: int = CHUNK,
+    settings: dict | str | os.PathLike | None = None,
 ) -> StudyResult:
     """Run a Monte Carlo study of several controllers on one problem.
 
@@ -553,6 +617,17 @@ def run_study(
         Trials per unit of work (and per checkpoint file). Part of the
         configuration: results depend on it only through batching, so keep
         it fixed to compare runs bit for bit.
+    settings : dict or path, optional
+        Per-row settings, row -> ``{"scenario": {...}, "controller":
+        {...}}``, or a settings file (:func:`~dualadapt.read_settings`,
+        which :func:`~dualadapt.tune` writes; it must have
+        been chosen on this problem). A row runs on
+        ``scenario.with_(**row["scenario"])`` and builds its controller with
+        ``build_controller(name, scenario, **row["controller"])``. Rows
+        the study does not run are ignored; an unregistered name, or a
+        field the problem fixes (``n_steps``, ``dt``, ...), is refused. Part
+        of the configuration (``config["settings"]``), so of the
+        fingerprint a resumed run must match.
 
     Returns
     -------
@@ -569,5 +644,6 @@ def run_study(
         scheduler=scheduler,
         progress=progress,
         chunk=chunk,
+        settings=settings,
         _owner="run_study",
     )
