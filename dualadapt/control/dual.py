@@ -34,6 +34,7 @@ from ..model.basis import rbf_approximator
 from ..model.composite import linear_residual_approximator
 from ..model.networks import NetworkLayout
 from ..model.nominal import NominalModel
+from ..model.scaled import ScaledApproximator, SignalScales
 from .idc import (
     MODES,
     check_input_change,
@@ -873,6 +874,16 @@ class DualIDCController(PolicyIOSystem):
         networks learn only the residual. ``f0(x) -> (..., s)``,
         ``G0(x) -> (..., s, s)`` for regressors of shape (..., s (n + p)),
         broadcasting over leading axes; None (default) is zero, the paper.
+    scales : SignalScales, optional
+        Centres and scales of the outputs and inputs
+        (:class:`~dualadapt.model.scaled.SignalScales`; ours, not the
+        paper's): the approximator then sees the normalised regressor and
+        its f~, G~ are mapped back to the plant's units
+        (:class:`~dualadapt.model.scaled.ScaledApproximator`), so P0,
+        Q_rho and ``z0_bound`` are relative to the plant's scales. None
+        (default): the plant's signals as they are, the paper.
+        :meth:`dualadapt.Scenario.for_problem` derives them from a problem
+        (:func:`~dualadapt.study.problem_scales`).
 
     Notes
     -----
@@ -944,9 +955,16 @@ class DualIDCController(PolicyIOSystem):
         G0=None,
         approximator="mlp",
         z0_center: float = 0.0,
+        scales=None,
     ):
         owner = "DualIDCController"
         self.layout = _approximator(approximator, s, n, p, hidden_f, hidden_g, owner)
+        if scales is not None:
+            if not isinstance(scales, SignalScales):
+                raise parameter_error(
+                    "scales", owner, "be a SignalScales or None", scales, TypeError
+                )
+            self.layout = ScaledApproximator(self.layout, scales)
         N = self.layout.n_weights
         if not isinstance(estimator, str) or estimator not in ESTIMATORS:
             raise parameter_error(
@@ -1011,7 +1029,7 @@ class DualIDCController(PolicyIOSystem):
         list of str
         """
         core, lay = self.core, self.layout
-        est = core.estimator
+        reg, est = lay.regressor, core.estimator
         mode = core.mode or "custom Q3"
         if core.probing:
             mode = f"probing (H = {core.probe_horizon})"
@@ -1019,7 +1037,7 @@ class DualIDCController(PolicyIOSystem):
             mode = f"{mode}, predictive over {core.horizon} samples"
         q_delta = core.q_delta
         return [
-            f"s = {lay.s}, n = {lay.n}, p = {lay.p}, {lay.summary()}",
+            f"s = {lay.s}, n = {reg.n}, p = {reg.p}, {lay.summary()}",
             f"estimator {est.name}, mode {mode}: Q1 = {short_form(core.q1)}, "
             f"Q2 = {short_form(core.q2)}, Q3 = {short_form(core.q3)}"
             + ("" if q_delta is None else f", Q_delta = {short_form(q_delta)}"),

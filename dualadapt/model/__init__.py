@@ -4,6 +4,8 @@
 - :mod:`.networks`: the sigmoid MLPs f~ (2) and G~ (3), Definition 3.
 - :mod:`.basis`, :mod:`.composite`: models linear in their weights, and sums
   of models in one weight vector (the ARX + MLP model).
+- :mod:`.scaled`: a model on normalised signals (network inputs and outputs of
+  order one whatever the plant's units).
 - :mod:`.plants`: input-affine plants (1) as discrete ``ct.NonlinearIOSystem``.
 - :mod:`.signals`: the Section IV reference.
 - :mod:`.sampled`: continuous plants under a zero-order hold (``sampled_system``).
@@ -18,6 +20,7 @@ from .networks import NetworkLayout, sigmoid
 from .nominal import NominalModel
 from .plants import AffinePlant, affine_plant, paper_f, paper_G, paper_plant
 from .sampled import IntegrationError, SampledSystem, sampled_system
+from .scaled import ScaledApproximator, SignalScales
 from .signals import filtered_square_wave, paper_reference
 from .stepping import (
     BatchPlant,
@@ -34,6 +37,8 @@ __all__ = [
     "IntegrationError",
     "PlantSignals",
     "SampledSystem",
+    "ScaledApproximator",
+    "SignalScales",
     "batch_plant",
     "output_noise_system",
     "plant_signals",
