@@ -12,7 +12,7 @@ import pytest
 
 import dualadapt as da
 from dualadapt.problems import PROBLEMS
-from dualadapt.study.horizon import held_step_response, horizon_for_problem
+from dualadapt.study.horizon import _FRACTION, held_step_response, horizon_for_problem
 from dualadapt.study.problem import Problem
 from dualadapt.study.registry import predictive_controller, predictive_regressor
 
@@ -66,7 +66,7 @@ def problem(plant, dt=1.0, u_max=None, x0=None, p=0, params=()):
     )
 
 
-def rule(r, fraction=0.8):
+def rule(r, fraction=_FRACTION):
     """The module's gain-per-sample rule on a response r_1 ... r_W:
     the first j with r_j / j >= fraction max_i r_i / i."""
     per_sample = np.abs(r) / np.arange(1, r.size + 1)
@@ -142,12 +142,14 @@ def test_relative_degree_one_plants_get_one():
 
 def test_double_integrator_grows_to_the_cap():
     """r_j / j = b dt^2 j / 2 grows over the whole window, so the rule picks
-    j = ceil(0.8 W) (160 for W = 199), which the cap cuts."""
+    j = ceil(0.3 W) (60 for W = 199), and ceil(0.8 W) = 160 at fraction 0.8,
+    which the cap cuts."""
     pr = problem(double_integrator_plant, dt=0.1, u_max=2.0)
     r = 0.01 * np.arange(1, 200) ** 2  # b dt^2 j^2 / 2, b = 2, dt = 0.1
-    assert rule(r) == 160
-    assert horizon_for_problem(pr, window=199, max_horizon=500) == 160
-    assert horizon_for_problem(pr, window=199) == 60  # DEFAULT_MAX_HORIZON
+    assert _FRACTION == 0.3 and rule(r) == 60 and rule(r, 0.8) == 160
+    assert horizon_for_problem(pr, window=199, max_horizon=500) == 60
+    assert horizon_for_problem(pr, window=199, max_horizon=500, fraction=0.8) == 160
+    assert horizon_for_problem(pr, window=199, fraction=0.8) == 60  # the cap
     assert horizon_for_problem(pr, window=199, max_horizon=25) == 25
     assert horizon_for_problem(pr, window=199, max_horizon=500, fraction=0.5) == rule(
         r, 0.5
@@ -156,11 +158,14 @@ def test_double_integrator_grows_to_the_cap():
 
 
 def test_pendulum_horizon_from_the_linearised_response():
-    """Seen: r_j / j relative to its peak (j = 5) is 0.35, 0.64, 0.85, ...: H = 3."""
+    """Seen: r_j / j relative to its peak (j = 5) is 0.35, 0.64, 0.85, ...:
+    H = 1 at the fraction 0.3 (u_k shows in y_{k+1} with a third of the
+    best gain per sample), H = 3 at 0.8."""
     pr = PROBLEMS["pendulum"]
     r = pendulum_linear_response(np.arange(1, 201), pr.dt)
     H = rule(r)
-    assert H == 3
+    assert H == 1 and rule(r, 0.8) == 3
+    assert horizon_for_problem(pr, amplitude=1e-4, fraction=0.8) == 3
     assert horizon_for_problem(pr, amplitude=1e-4) == H
     assert horizon_for_problem(pr) == H  # the default step, u_max / 2, too
     assert horizon_for_problem(pr, amplitude=1e-4, fraction=0.95) == rule(r, 0.95)
@@ -177,10 +182,11 @@ def test_wrong_way_plant_reaches_past_the_sign_change():
     # with the zero inside (y_{k+1} = 0.9 y_k + 0.5 u_k + 0.4 u_{k-1}, zero at
     # -0.8) the response keeps its sign, S_j = 0.9 S_{j-1} + 0.9 from 0.5, and
     # only the gain rule speaks: r_j / j = 0.5, 0.675, 0.705, 0.70, ...: H = 2
+    # at the fraction 0.8, and H = 1 at 0.3
     hand = [0.5]
     for _ in range(199):
         hand.append(0.9 * hand[-1] + 0.9)
-    assert rule(np.array(hand)) == 2
+    assert rule(np.array(hand), 0.8) == 2 and rule(np.array(hand)) == 1
     pr_min = problem(
         lambda dt=1.0: da.affine_plant(
             lambda x: 0.9 * x[..., :1] + 0.4 * x[..., 1:2],
@@ -192,7 +198,8 @@ def test_wrong_way_plant_reaches_past_the_sign_change():
         ),
         p=1,
     )
-    assert horizon_for_problem(pr_min) == 2
+    assert horizon_for_problem(pr_min, fraction=0.8) == 2
+    assert horizon_for_problem(pr_min) == 1
 
 
 def test_quadruple_tank_phases():
@@ -273,4 +280,4 @@ def test_predictive_rows_are_the_probing_rows_where_H_is_1(name):
             row.layout.n_weights
             == predictive_controller(scenario, "ukf", H).layout.n_weights
         )
-        assert row.layout.name == "ARX + MLP"
+        assert getattr(row.layout, "inner", row.layout).name == "ARX + MLP"

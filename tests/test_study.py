@@ -135,8 +135,10 @@ def test_the_paper_bound_is_beyond_all_that_the_bounded_input_reaches():
 
 
 def test_a_runaway_is_counted_diverged_with_its_cost_kept(tmp_path):
-    res = da.run_study(RUNAWAY, ["Known-model"], trials=12, jobs=1, out=tmp_path)
-    sc = da.Scenario.for_problem(RUNAWAY)
+    # the preset's weights (Q2 = 0.01 on a gain of 1), whose runaways the
+    # test judges by hand below
+    sc = da.Scenario.for_problem(RUNAWAY, fit=False)
+    res = da.run_study(sc, ["Known-model"], trials=12, jobs=1, out=tmp_path)
     ctrl = da.build_controller("Known-model", sc)
     cost, diverged = res.costs["Known-model"], res.diverged["Known-model"]
     starts = []

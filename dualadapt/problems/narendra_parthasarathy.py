@@ -253,6 +253,9 @@ NARENDRA_SISO = Problem(
     n_steps=250,
     noise_var=0.01,
     u_max=5.0,
+    # the MLPs alone: the ARX part slows EKF-Dual on this plant, whose f is
+    # far from linear (docs/reproduction.md, "Defaults that fit the problem")
+    settings=(("approximator", "mlp"),),
     source=f"{_SOURCE}; Example 2 (plant and the sinusoid sin(2 pi k / 25))",
     notes=(
         "The paper is noise-free: e(k) ~ N(0, 0.01) is ours, 1/50 of the "
@@ -279,6 +282,9 @@ NARENDRA_MIMO = Problem(
     n_steps=250,
     noise_var=0.01,
     u_max=5.0,
+    # the MLPs alone: the ARX part slows EKF-Dual on this plant, whose f is
+    # far from linear (docs/reproduction.md, "Defaults that fit the problem")
+    settings=(("approximator", "mlp"),),
     source=(
         f"{_SOURCE}; the two-input two-output identification example "
         "(example number not verified against the paper; third-party "

@@ -9,10 +9,12 @@
 - :mod:`.datafiles`: the study's data, ``costs.csv`` and ``config.json``.
 - :mod:`.statistics`: summaries and paired comparisons.
 - :mod:`.gain_check`: before a study, does u_k show in y_{k+1} above the noise.
+- :mod:`.defaults`: the settings that fit a problem (signal scales, horizon, model).
 - :mod:`.horizon`: the predictive law's horizon from the plant's held-step response.
 - :mod:`.tuning`: equal-budget tuning of the rows (Optuna) and the settings file.
 """
 
+from .defaults import predictive_regressor, problem_defaults, problem_scales
 from .gain_check import OneStepGainReport, check_one_step_gain
 from .horizon import DEFAULT_MAX_HORIZON, held_step_response, horizon_for_problem
 from .montecarlo import (
@@ -85,6 +87,9 @@ __all__ = [
     "DEFAULT_MAX_HORIZON",
     "held_step_response",
     "horizon_for_problem",
+    "predictive_regressor",
+    "problem_defaults",
+    "problem_scales",
     "controller_applies",
     "controller_names",
     "default_y_bound",

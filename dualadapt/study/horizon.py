@@ -43,7 +43,7 @@ _OWNER = "horizon_for_problem"
 DEFAULT_MAX_HORIZON = 60
 
 #: Share of the largest gain per sample that sets H.
-_FRACTION = 0.8
+_FRACTION = 0.3
 
 #: Samples of the held-step response the rule reads.
 _WINDOW = 200
@@ -103,6 +103,7 @@ def horizon_for_problem(
     fraction: float = _FRACTION,
     window: int = _WINDOW,
     amplitude=None,
+    y_range: float | None = None,
 ) -> int:
     """The predictive law's horizon H for a problem (module notes).
 
@@ -119,6 +120,13 @@ def horizon_for_problem(
         Samples of the held-step response read (default 200).
     amplitude : float, optional
         The held step a (default u_max / 10, or 0.1 without a bound).
+    y_range : float, optional
+        The outputs' working range (the reference's, for
+        :func:`~dualadapt.study.problem_defaults`). The gain per sample of
+        input i is read only up to the first j at which a r_j passes it:
+        beyond it the plant has left the region the controller works in,
+        and an unstable plant's response, which grows without bound, would
+        read as a long time scale. None (default): the whole window.
 
     Returns
     -------
@@ -137,13 +145,25 @@ def horizon_for_problem(
     fraction = check_positive_real(fraction, "fraction", _OWNER)
     if fraction > 1:
         raise parameter_error("fraction", _OWNER, "be <= 1", fraction)
-    S = held_step_response(problem, dt, n_samples=window, amplitude=amplitude)
+    if not isinstance(problem, Problem):
+        raise parameter_error(
+            "problem", _OWNER, "be a dualadapt Problem", problem, TypeError
+        )
+    if amplitude is None:
+        amplitude = 0.1 if problem.u_max is None else 0.1 * problem.u_max
+    a = check_positive_real(amplitude, "amplitude", _OWNER)
+    if y_range is not None:
+        y_range = check_positive_real(y_range, "y_range", _OWNER)
+    S = held_step_response(problem, dt, n_samples=window, amplitude=a)
     j = np.arange(1, window + 1)
     horizons = [1]
     for i in range(S.shape[-1]):
         r_i = np.abs(S[:, :, i]).max(axis=-1)  # the largest over outputs
+        if y_range is not None:  # the response while it stays in range
+            out = np.flatnonzero(a * r_i > y_range)
+            r_i = r_i[: out[0] + 1] if out.size else r_i
         if r_i.max() > 0:  # an input that moves nothing has no time scale
-            per_sample = r_i / j
+            per_sample = r_i / j[: r_i.size]
             first = np.argmax(per_sample >= fraction * per_sample.max())
             horizons.append(int(first) + 1)
     sign = np.sign(np.linalg.det(S))  # for s = 1, the response itself

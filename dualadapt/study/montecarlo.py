@@ -25,6 +25,7 @@ from .._validation import check_choice, check_positive_int, parameter_error
 from ..model.stepping import plant_signals
 from .checkpoints import Checkpoints, ResumeMismatch, fingerprint
 from .datafiles import costs_csv, write_files, write_results
+from .defaults import warn_one_step_misfit
 from .executors import check_scheduler, default_jobs, make_executor
 from .problem import Problem
 from .registry import (
@@ -414,6 +415,7 @@ def check_study(
         row_scenario, kwargs = _row_setup(scenario, name, settings)
         ctrl = build_controller(name, row_scenario, **kwargs)
         _plant_stepper(plant, ctrl, owner, **problem.signals)
+    warn_one_step_misfit(scenario, controllers)
     return list(controllers)
 
 

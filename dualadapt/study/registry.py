@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Callable
-from dataclasses import replace
-from functools import lru_cache
 
 import numpy as np
 
@@ -27,12 +25,16 @@ from ..control.baselines import (
     RLSCEController,
     STRController,
 )
+from ..control.baselines.gpc import GPC_PRESET
+from ..control.baselines.mfac import MFAC_PRESET
+from ..control.baselines.self_tuning import STR_PRESET
 from ..control.dual import DualIDCController
 from ..control.policy import PolicyIOSystem
 from ..model.basis import BasisApproximator
 from ..model.composite import _unit_basis  # the constant basis, G~ = b
 from ..model.plants import AffinePlant
-from .horizon import horizon_for_problem
+from .defaults import _horizon as problem_horizon
+from .defaults import predictive_regressor
 from .scenario import PAPER_TABLE1, Scenario
 
 __all__ = [
@@ -139,7 +141,7 @@ def _predictive_row(estimator: str):
     one-step probing row itself, whose law the predictive law is at H = 1."""
 
     def factory(scenario: Scenario):
-        horizon = scenario.horizon or _problem_horizon(scenario.problem, scenario.dt)
+        horizon = scenario.horizon or problem_horizon(scenario.problem, scenario.dt)
         if horizon == 1:
             return scenario.with_(estimator=estimator, mode="probing").controller()
         return predictive_controller(scenario, estimator, horizon)
@@ -173,37 +175,15 @@ def predictive_controller(scenario: Scenario, estimator: str, horizon: int):
     ).controller()
 
 
-def predictive_regressor(problem):
-    """The problem with p = max(p, n - 1) past inputs in the regressor.
-
-    A linear plant of order n sampled with a zero-order hold has a transfer
-    function with n - 1 zeros, so its ARX form needs u_k ... u_{k-n+1}: a
-    prediction over several samples needs the inputs' past effect (a sampled
-    pendulum's velocity, a tank's upper levels), which a one-step law can
-    do without. Only the controller's regressor changes, not the plant.
-
-    Parameters
-    ----------
-    problem : Problem
-
-    Returns
-    -------
-    Problem
-    """
-    p = max(problem.p, problem.n - 1)
-    return problem if p == problem.p else replace(problem, p=p)
-
-
 #: The model of the predictive rows: the paper's MLPs plus an affine ARX
 #: part (:func:`~dualadapt.model.composite.linear_residual_approximator`).
 PREDICTIVE_APPROXIMATOR = "arx-mlp"
 
 
-@lru_cache(maxsize=64)
-def _problem_horizon(problem, dt) -> int:
-    """:func:`horizon_for_problem`, once per problem and dt (it steps the
-    plant for 200 samples)."""
-    return horizon_for_problem(problem, dt)
+def _cost_weights(scenario: Scenario) -> dict:
+    """Q1, Q2 and Q_delta keyword arguments, relative to the scenario's
+    scales where it has them (:meth:`Scenario.cost_weights`)."""
+    return dict(zip(("Q1", "Q2", "Q_delta"), scenario.cost_weights(), strict=True))
 
 
 class NotApplicable(ValueError):
@@ -246,7 +226,6 @@ def controller_applies(name: str, scenario: Scenario) -> bool:
 
 
 def _known_model(scenario: Scenario):
-    eye = np.eye(scenario.s)
     plant = scenario.plant()
     if not isinstance(plant, AffinePlant):
         raise NotApplicable(
@@ -256,9 +235,7 @@ def _known_model(scenario: Scenario):
         )
     return KnownModelController(
         plant,
-        Q1=scenario.q1 * eye,
-        Q2=scenario.q2 * eye,
-        Q_delta=scenario.input_change_weight(),
+        **_cost_weights(scenario),
         u_max=scenario.u_max,
     )
 
@@ -269,9 +246,7 @@ def _rls_ce(scenario: Scenario):
         scenario.s,
         scenario.problem.n,
         scenario.problem.p,
-        Q1=scenario.q1 * eye,
-        Q2=scenario.q2 * eye,
-        Q_delta=scenario.input_change_weight(),
+        **_cost_weights(scenario),
         R=scenario.r * eye,
         u_max=scenario.u_max,
         dt=scenario.dt,
@@ -284,29 +259,58 @@ def _mrac(scenario: Scenario, **settings):
     )
 
 
+def _gain_scale(scenario: Scenario) -> float:
+    """g = s_y / s_u (geometric mean over channels), the unit of an input
+    gain on the scenario's scales; 1 without scales."""
+    sc = scenario.scales
+    if sc is None:
+        return 1.0
+    return float(np.exp(np.mean(np.log(sc.y_scale / sc.u_scale))))
+
+
+def _scaled_defaults(scenario: Scenario, settings: dict, units: dict) -> dict:
+    """The baseline's preset settings that carry units, on the scenario's
+    scales (``units``: name -> (preset value, power of g)); a setting the
+    caller gives is passed as given, in the plant's units."""
+    g = _gain_scale(scenario)
+    if g == 1.0:
+        return settings
+    fitted = {k: v * g**power for k, (v, power) in units.items()}
+    return {**fitted, **settings}
+
+
 def _str(scenario: Scenario, **settings):
+    # b_min guards |B(1)|, an input gain
+    settings = _scaled_defaults(scenario, settings, {"b_min": (STR_PRESET["b_min"], 1)})
     return STRController(scenario.s, u_max=scenario.u_max, dt=scenario.dt, **settings)
 
 
 def _gpc(scenario: Scenario, **settings):
+    # lam weighs Delta u^2 against the outputs' squared error: g^2
+    settings = _scaled_defaults(scenario, settings, {"lam": (GPC_PRESET["lam"], 2)})
     return GPCController(scenario.s, u_max=scenario.u_max, dt=scenario.dt, **settings)
 
 
 def _mfac(scenario: Scenario, **settings):
+    # Phi is an input gain, lambda_ weighs Delta u^2 against ||Phi||^2 Delta u^2
+    units = {
+        "Phi1": (MFAC_PRESET["Phi1"], 1),
+        "b2": (MFAC_PRESET["b2"], 1),
+        "lambda_": (MFAC_PRESET["lambda_"], 2),
+    }
+    settings = _scaled_defaults(scenario, settings, units)
     return MFACController(scenario.s, u_max=scenario.u_max, dt=scenario.dt, **settings)
 
 
 def _nn_gd_ce(scenario: Scenario, **settings):
-    eye, pr = np.eye(scenario.s), scenario.problem
+    pr = scenario.problem
     return NNGDCEController(
         scenario.s,
         pr.n,
         pr.p,
         hidden_f=scenario.hidden_f,
         hidden_g=scenario.hidden_g,
-        Q1=scenario.q1 * eye,
-        Q2=scenario.q2 * eye,
-        Q_delta=scenario.input_change_weight(),
+        **_cost_weights(scenario),
         z0_bound=scenario.z0_bound,
         u_max=scenario.u_max,
         dt=scenario.dt,

@@ -20,7 +20,9 @@ from ..control.idc import MODES
 from ..control.predictive import check_horizon
 from ..control.probing import DEFAULT_PROBE_HORIZON, check_probe_horizon
 from ..model.plants import paper_plant
+from ..model.scaled import SignalScales
 from ..model.signals import paper_reference
+from .defaults import predictive_regressor, problem_defaults
 from .problem import Problem
 
 __all__ = ["PAPER", "PAPER_PROBLEM", "PAPER_TABLE1", "Scenario", "paper_problem"]
@@ -76,6 +78,8 @@ def paper_problem(square_hz: float = preset.SQUARE_HZ) -> Problem:
         ),
         params=(("square_hz", float(square_hz)),),
         hidden=(preset.HIDDEN_F, preset.HIDDEN_G),
+        # the paper preset: the signals unscaled, the one-step law, the MLPs
+        settings=(("scales", None), ("horizon", None), ("approximator", "mlp")),
         notes="Input bound |u_i| <= 4 and the 0.5 Hz square wave are ours.",
     )
 
@@ -142,6 +146,12 @@ class Scenario:
         problem's ``y_bound``, itself ``"auto"`` unless the problem sets one:
         :func:`~dualadapt.study.default_y_bound` of this scenario's
         reference, ``20 (max |y_d| + 1)``. None: no bound.
+    scales : SignalScales, optional
+        The outputs' centre and scale and the inputs' scale (ours): the
+        networks see normalised signals and the law's weights are relative
+        to the scales (:meth:`cost_weights`). None (default, the paper
+        preset): the signals as they are. :meth:`for_problem` derives them
+        (:func:`~dualadapt.study.problem_defaults`).
     """
 
     problem: Problem = PAPER_PROBLEM
@@ -167,6 +177,7 @@ class Scenario:
     alpha: float = preset.ALPHA
     beta: float = preset.BETA
     y_bound: float | str | None = "auto"
+    scales: SignalScales | None = None
 
     def __post_init__(self):
         owner = "Scenario"
@@ -190,14 +201,34 @@ class Scenario:
         object.__setattr__(
             self, "y_bound", check_output_bound(self.y_bound, "y_bound", owner)
         )
+        if self.scales is not None:
+            if not isinstance(self.scales, SignalScales):
+                raise parameter_error(
+                    "scales", owner, "be a SignalScales or None", self.scales, TypeError
+                )
+            if self.scales.s != self.problem.s:
+                raise parameter_error(
+                    "scales", owner, f"have s = {self.problem.s} channels", self.scales
+                )
 
     @classmethod
-    def for_problem(cls, problem: Problem, **changes) -> Scenario:
+    def for_problem(cls, problem: Problem, *, fit: bool = True, **changes) -> Scenario:
         """A scenario on ``problem``: its horizon, dt, noise, bound and settings.
+
+        With ``fit`` the settings that depend on the plant's scales and
+        dynamics come from the problem (:func:`~dualadapt.study.problem_defaults`:
+        signal scales, the horizon, the ARX + MLP model, R), then the
+        problem's own ``settings`` and ``changes`` override them. Where the
+        horizon is above 1 and ``changes`` do not give a problem, the
+        controller's regressor gets p >= n - 1 past inputs
+        (:func:`~dualadapt.study.predictive_regressor`).
 
         Parameters
         ----------
         problem : Problem
+        fit : bool
+            Derive the defaults from the problem (default). False: the
+            paper preset's settings, then the problem's and ``changes``.
         **changes
             Any other field of :class:`Scenario`.
 
@@ -213,9 +244,13 @@ class Scenario:
             "r": problem.noise_var if problem.noise_var > 0 else preset.R,
             "hidden_f": problem.hidden[0],
             "hidden_g": problem.hidden[1],
-            **dict(problem.settings),
         }
-        return cls(problem=problem, **{**base, **changes})
+        if fit:
+            base.update(problem_defaults(problem, changes.get("dt", problem.dt)))
+        merged = {**base, **dict(problem.settings), **changes}
+        if fit and (merged.get("horizon") or 1) > 1 and "problem" not in changes:
+            merged["problem"] = predictive_regressor(problem)
+        return cls(**{"problem": problem, **merged})
 
     @property
     def s(self) -> int:
@@ -246,6 +281,7 @@ class Scenario:
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["problem"] = self.problem.to_dict()
         out["y_bound"] = self.output_bound()
+        out["scales"] = None if self.scales is None else self.scales.to_dict()
         return out
 
     def output_bound(self) -> float | None:
@@ -287,11 +323,11 @@ class Scenario:
         DualIDCController
             For the problem's s, n, p, with this scenario's settings.
         """
-        pr, s = self.problem, self.s
-        Q1 = self.q1 * np.eye(s)
+        pr = self.problem
+        Q1, Q2, Q_delta = self.cost_weights()
         Q3 = None if self.q3_fraction is None else -self.q3_fraction * Q1
         return DualIDCController(
-            s,
+            self.s,
             pr.n,
             pr.p,
             hidden_f=self.hidden_f,
@@ -302,10 +338,10 @@ class Scenario:
             probe_horizon=self.probe_horizon or DEFAULT_PROBE_HORIZON,
             horizon=self.horizon or 1,
             Q1=Q1,
-            Q2=self.q2 * np.eye(s),
+            Q2=Q2,
             Q3=Q3,
-            Q_delta=self.input_change_weight(),
-            R=self.r * np.eye(s),
+            Q_delta=Q_delta,
+            R=self.r * np.eye(self.s),
             Q_rho=self.q_rho,  # c I for the approximator's N
             P0=self.p0,
             alpha=self.alpha,
@@ -314,7 +350,29 @@ class Scenario:
             dt=self.dt,
             name=name,
             z0_bound=self.z0_bound,
+            scales=self.scales,
         )
+
+    def cost_weights(self):
+        """Q1, Q2 and Q_Delta of the law, in the plant's units.
+
+        Q1 = q1 I, Q2 = q2 I and Q_Delta = q_delta I (None when 0); with
+        ``scales``, relative to them: Q1 = q1 S_y^-2, Q2 = q2 S_u^-2,
+        Q_Delta = q_delta S_u^-2, so that the weights are those of the
+        normalised signals.
+
+        Returns
+        -------
+        Q1, Q2 : ndarray, shape (s, s)
+        Q_delta : ndarray, shape (s, s), or None
+        """
+        y = u = np.ones(self.s)
+        if self.scales is not None:
+            y, u = self.scales.y_scale, self.scales.u_scale
+        Q_delta = self.input_change_weight()
+        if Q_delta is not None:
+            Q_delta = np.diag(self.q_delta / u**2)
+        return np.diag(self.q1 / y**2), np.diag(self.q2 / u**2), Q_delta
 
     def input_change_weight(self) -> np.ndarray | None:
         """Q_Delta = q_delta I for a controller's ``Q_delta``; None when 0.

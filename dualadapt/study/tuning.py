@@ -96,6 +96,7 @@ FORBIDDEN_FIELDS = (
     "y_bound",
     "estimator",
     "mode",
+    "scales",  # the problem's (dualadapt.study.defaults), not a number to tune
 )
 
 #: The keys of a settings row.

@@ -1,0 +1,244 @@
+"""Controller settings that fit a problem: its scales, its horizon, its model.
+
+The paper's preset was pinned on the paper's plant, whose outputs and
+inputs are of order one. On a plant in other units (millimetres and
+newtons, a tank at 10 cm) the same P_0 = I, Q2 = 0.01 I and z_0 spread mean
+something else, and a user's plant fails silently. :func:`problem_defaults`
+derives the scale-dependent settings from what a problem states:
+
+- **signal scales** (:func:`problem_scales`): the outputs' centre and half
+  range from the reference, the inputs' scale from u_max. The networks see
+  normalised signals (:class:`~dualadapt.model.scaled.ScaledApproximator`),
+  and the law's weights are relative to the scales: Q1 = q1 S_y^-2,
+  Q2 = q2 S_u^-2, Q_Delta = q_delta S_u^-2
+  (:meth:`~dualadapt.study.scenario.Scenario.cost_weights`), so that
+  P0, Q_rho, z0_bound, q1, q2 and q_delta are numbers of order one whatever
+  the units;
+- **the horizon** (:func:`~dualadapt.study.horizon.horizon_for_problem`):
+  H > 1 where u_k barely shows in y_{k+1} (relative degree above 1 at this
+  dt) or the plant answers the wrong way, with p >= n - 1 past inputs in the
+  regressor then (:func:`predictive_regressor`);
+- **the model**: the paper's MLPs plus an affine ARX part
+  (:func:`~dualadapt.model.composite.linear_residual_approximator`), which
+  learns a near-linear plant at the rate of RLS;
+- **the noise**: R is the problem's noise variance, or where the problem
+  states none, (1e-3 s_y)^2.
+
+A problem that sets a field in its ``settings`` keeps it (the paper's
+problem keeps the paper's preset: no scales, H = 1, the MLPs), and so does a
+field given to :meth:`~dualadapt.study.scenario.Scenario.for_problem`.
+docs/reproduction.md, "Defaults that fit the problem", says how each rule
+was chosen.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import replace
+from functools import lru_cache
+
+import numpy as np
+
+from ..model.scaled import SignalScales
+from ..model.stepping import plant_signals
+from .gain_check import check_one_step_gain
+from .horizon import held_step_response, horizon_for_problem
+from .problem import Problem
+
+__all__ = [
+    "FITTED_APPROXIMATOR",
+    "predictive_regressor",
+    "problem_defaults",
+    "problem_scales",
+    "warn_one_step_misfit",
+]
+
+_OWNER = "problem_defaults"
+
+#: The model the fitted defaults choose: the MLPs plus an affine ARX part.
+FITTED_APPROXIMATOR = "arx-mlp"
+
+#: Where the problem states no noise: R = (NOISE_FLOOR s_y)^2.
+NOISE_FLOOR = 1e-3
+
+
+def problem_scales(
+    problem: Problem, dt: float | None = None, horizon: int | None = None
+) -> SignalScales:
+    """The outputs' centre and half range, and the inputs' scale, of a problem.
+
+    c_y and s_y are the middle and half the range of each output's
+    reference over the problem's horizon (where the reference is constant,
+    s_y is the larger of 0.1 |c_y| and 3 noise sigmas, and 1 where both are
+    0). s_u,i is the input that moves the normalised outputs by one over H
+    samples, read off the held-step response S_H
+    (:func:`~dualadapt.study.held_step_response`): one over the largest
+    ``abs(S_H[o, i]) / s_y[o]`` over outputs o, at most u_max. So the
+    normalised gain is of order one where the plant needs less than u_max
+    to cover the reference's range; it is the order of magnitude of the
+    gain that a step test before commissioning gives, not its value (the
+    weights still start at zero mean).
+
+    Parameters
+    ----------
+    problem : Problem
+    dt : float, optional
+        Sampling period (default the problem's).
+    horizon : int, optional
+        H of the step response read (default the horizon rule's,
+        :func:`~dualadapt.study.horizon_for_problem`); 0: no step test,
+        s_u = u_max.
+
+    Returns
+    -------
+    SignalScales
+
+    Examples
+    --------
+    >>> import dualadapt as da
+    >>> from dualadapt.problems import PROBLEMS
+    >>> sc = da.problem_scales(PROBLEMS["integrator-unknown-gain"])
+    >>> sc.y_scale.round(3).tolist()  # 3 noise sigmas: the reference is 0
+    [0.3]
+    """
+    dt = problem.dt if dt is None else float(dt)
+    y_d = problem.make_reference(problem.n_steps + 1, dt)
+    high, low = np.max(y_d, axis=1), np.min(y_d, axis=1)
+    centre, half = (high + low) / 2.0, (high - low) / 2.0
+    flat = half <= 1e-12 * np.maximum(np.abs(centre), 1.0)
+    floor = np.maximum(0.1 * np.abs(centre), 3.0 * np.sqrt(problem.noise_var))
+    half = np.where(flat, np.where(floor > 0, floor, 1.0), half)
+    u_max = np.inf if problem.u_max is None else float(problem.u_max)
+    if horizon is None:
+        horizon = _fitted(problem, dt)[1]
+    H = horizon
+    u_scale = np.full(problem.s, 1.0 if problem.u_max is None else u_max)
+    S = None
+    if H > 0:  # 0: no step test, u_max alone
+        try:
+            S = held_step_response(problem, dt, n_samples=H)[-1]
+        except Exception:  # the horizon rule has warned already
+            pass
+    if S is not None:
+        gain = np.max(np.abs(S) / half[:, None], axis=0)  # per input
+        with np.errstate(divide="ignore"):
+            u_scale = np.where(gain > 0, np.minimum(1.0 / gain, u_max), u_scale)
+        u_scale = np.where(np.isfinite(u_scale), u_scale, 1.0)
+    return SignalScales(centre, half, u_scale)
+
+
+@lru_cache(maxsize=128)
+def _horizon(problem: Problem, dt: float, y_range: float | None = None) -> int:
+    """The horizon rule, once per problem and dt (it steps the plant)."""
+    try:
+        return horizon_for_problem(problem, dt, y_range=y_range)
+    except Exception as err:  # a plant the step test cannot run: say so
+        warnings.warn(
+            f"the horizon rule could not step the '{problem.name}' plant "
+            f"({type(err).__name__}: {err}); the defaults use H = 1. Set "
+            "Scenario.horizon by hand (check_one_step_gain tells whether "
+            "u_k shows in y_{k+1}).",
+            stacklevel=3,
+        )
+        return 1
+
+
+@lru_cache(maxsize=128)
+def _fitted(problem: Problem, dt: float) -> tuple:
+    """(scales, H) of a problem at dt; for a plant whose signals do not map
+    (a study refuses it with its own message) the reference's scales and 1."""
+    try:
+        plant_signals(problem.make_plant(dt), problem.s, _OWNER, **problem.signals)
+    except (ValueError, TypeError):
+        return problem_scales(problem, dt, horizon=0), 1
+    y_range = float(2.0 * np.max(problem_scales(problem, dt, horizon=0).y_scale))
+    H = _horizon(problem, dt, y_range)
+    return problem_scales(problem, dt, H), H
+
+
+def problem_defaults(problem: Problem, dt: float | None = None) -> dict:
+    """The Scenario fields that fit ``problem`` (see the module notes).
+
+    Parameters
+    ----------
+    problem : Problem
+    dt : float, optional
+        Sampling period (default the problem's).
+
+    Returns
+    -------
+    dict
+        ``scales``, ``horizon``, ``approximator`` and ``r``.
+    """
+    dt = problem.dt if dt is None else float(dt)
+    scales, H = _fitted(problem, dt)
+    r = problem.noise_var
+    if not r > 0:
+        r = float(np.min(NOISE_FLOOR * scales.y_scale) ** 2)
+    return {"scales": scales, "horizon": H, "approximator": FITTED_APPROXIMATOR, "r": r}
+
+
+@lru_cache(maxsize=128)
+def _one_step_report(problem: Problem, dt: float):
+    try:
+        return check_one_step_gain(problem, dt)
+    except Exception:  # a plant the study's own checks refuse, or one that breaks
+        return None
+
+
+def warn_one_step_misfit(scenario, controllers) -> bool:
+    """Warn where a one-step law runs on a plant whose u_k does not show in
+    y_{k+1} above the noise (:func:`~dualadapt.study.check_one_step_gain`).
+
+    The dual rows run the one-step law where the scenario's horizon is 1 (or
+    unset), the predictive rows choose their own; the warning names the fix.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controllers : sequence of str
+
+    Returns
+    -------
+    bool
+        Whether it warned.
+    """
+    one_step = [
+        c
+        for c in controllers
+        if c.split("-")[0] in ("UKF", "EKF", "SRUKF") and not c.endswith("Predictive")
+    ]
+    if not one_step or (scenario.horizon or 1) > 1:
+        return False
+    report = _one_step_report(scenario.problem, float(scenario.dt))
+    if report is None or report.ok:
+        return False
+    warnings.warn(
+        f"{', '.join(one_step)} run the one-step law (horizon 1) on the "
+        f"'{scenario.problem.name}' plant, where u_k does not show in y_{{k+1}} "
+        f"above the noise: {report.message} Set Scenario.horizon (the "
+        "predictive law), or let Scenario.for_problem choose it.",
+        stacklevel=4,
+    )
+    return True
+
+
+def predictive_regressor(problem: Problem) -> Problem:
+    """The problem with p = max(p, n - 1) past inputs in the regressor.
+
+    A linear plant of order n sampled with a zero-order hold has a transfer
+    function with n - 1 zeros, so its ARX form needs u_k ... u_{k-n+1}: a
+    prediction over several samples needs the inputs' past effect (a sampled
+    pendulum's velocity, a tank's upper levels), which a one-step law can
+    do without. Only the controller's regressor changes, not the plant.
+
+    Parameters
+    ----------
+    problem : Problem
+
+    Returns
+    -------
+    Problem
+    """
+    p = max(problem.p, problem.n - 1)
+    return problem if p == problem.p else replace(problem, p=p)
