@@ -1,0 +1,135 @@
+"""Every row tuned on the same budget, then reported on held-out seeds.
+
+For each benchmark problem, ``da.tune`` gives every row of ``--rows`` the
+same number of Optuna evaluations (``--budget``), each the median cost of
+``--train-trials`` trials on the tuning seed (``TUNING_SEED``: no
+reported trial is a tuning trial), the row's default first. The chosen
+settings then run ``--trials`` trials on seed 0, with every row's default
+beside it. Prints, per problem, the held-out median of each row (tuned and
+default), the best tuned dual row against the best tuned classical row
+(paired Wilcoxon test on the same trials) and the tuning's wall time.
+
+    python docs/experiments/tuned_tables.py [--budget 12] [--train-trials 10]
+        [--trials 50] [--out tuned/] [--problems a,b]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+import dualadapt as da
+from dualadapt.problems import PROBLEMS
+from dualadapt.study import TUNING_SEED, paired_comparison
+
+DUAL = ("UKF-Dual", "EKF-Dual", "UKF-Probing", "EKF-Probing")
+#: dual rows of the package that apply to some problems only (nothing to tune:
+#: the one-weight gain rows take their prior from the problem)
+DUAL_EXTRA = ("Gain-Probing", "Gain-IDC-Dual")
+CLASSICAL = ("RLS-CE", "STR", "MRAC", "MFAC", "GPC")
+SUITE = (
+    "paper",
+    "narendra-parthasarathy",
+    "narendra-parthasarathy-mimo",
+    "integrator-unknown-gain",
+    "quadruple-tank-min-phase",
+    "quadruple-tank-non-min-phase",
+    "van-der-pol",
+)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--budget", type=int, default=12)
+    parser.add_argument("--train-trials", type=int, default=10)
+    parser.add_argument("--trials", type=int, default=50)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=Path("tuned"))
+    parser.add_argument("--problems", default=",".join(SUITE))
+    parser.add_argument("--rows", default=",".join(DUAL + CLASSICAL))
+    parser.add_argument("--untuned", default="", help="rows run with defaults only")
+    args = parser.parse_args(argv)
+    rows = args.rows.split(",")
+    untuned = [r for r in args.untuned.split(",") if r]
+    for name in args.problems.split(","):
+        problem = PROBLEMS[name]
+        scenario = da.Scenario.for_problem(problem)
+        applies = [r for r in rows if da.controller_applies(r, scenario)]
+        tuned_rows = [r for r in applies if r not in untuned]
+        start = time.perf_counter()
+        tuning = da.tune(
+            problem,
+            tuned_rows,
+            budget=args.budget,
+            trials=args.train_trials,
+            out=args.out / name,
+            resume=(args.out / name).exists(),
+            jobs=args.jobs,
+        )
+        tune_s = time.perf_counter() - start
+        held = da.run_study(
+            problem,
+            applies,
+            trials=args.trials,
+            seed=0,
+            jobs=args.jobs,
+            settings=tuning.settings,
+            chunk=max(1, args.trials // args.jobs),
+        )
+        plain = da.run_study(
+            problem,
+            applies,
+            trials=args.trials,
+            seed=0,
+            jobs=args.jobs,
+            chunk=max(1, args.trials // args.jobs),
+        )
+
+        def median(res, r):
+            return float(np.median(np.where(res.diverged[r], np.inf, res.costs[r])))
+
+        print(
+            f"\n### `{name}`: tuned on {args.budget} x {args.train_trials} "
+            f"trials of seed {TUNING_SEED}, {tune_s:.0f} s; held out: "
+            f"{args.trials} trials of seed 0\n"
+        )
+        print("| row | tuned median | default median | setting |")
+        print("|---|---|---|---|")
+        for r in applies:
+            setting = tuning.settings.get(r, {})
+            flat = {**setting.get("scenario", {}), **setting.get("controller", {})}
+            text = (
+                ", ".join(
+                    f"{k} = {v:.3g}" if isinstance(v, float) else f"{k} = {v}"
+                    for k, v in flat.items()
+                )
+                or "default"
+            )
+            if r in untuned:
+                text = "not tuned"
+            print(f"| {r} | {median(held, r):.4g} | {median(plain, r):.4g} | {text} |")
+        dual = min(
+            (r for r in applies if r in DUAL + DUAL_EXTRA),
+            key=lambda r: median(held, r),
+        )
+        classical = min(
+            (r for r in applies if r in CLASSICAL), key=lambda r: median(held, r)
+        )
+        cmp = paired_comparison(
+            held.costs[dual],
+            held.costs[classical],
+            diverged_a=held.diverged[dual],
+            diverged_b=held.diverged[classical],
+        )
+        print(
+            f"\nbest dual {dual} ({median(held, dual):.4g}) against best classical "
+            f"{classical} ({median(held, classical):.4g}): {cmp}",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
