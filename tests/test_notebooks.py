@@ -22,6 +22,7 @@ NAMES = [
     "07_dual_vs_classical.ipynb",
     "08_nominal_model_and_rbf.ipynb",
     "09_probing_and_the_optimum.ipynb",
+    "10_your_plant_step_by_step.ipynb",
 ]
 
 
