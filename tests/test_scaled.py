@@ -317,3 +317,42 @@ def test_a_one_step_law_on_a_plant_it_cannot_see_warns():
         check_study(sc, ["RLS-CE", "UKF-Predictive"])  # not the IDC one-step
         check_study(sc.with_(horizon=3), ["UKF-Dual"])  # a horizon: no warning
         check_study(da.Scenario.for_problem(LAG), ["UKF-Dual"])  # it shows
+
+
+def _lag_in_other_units(dt, a=0.01, b=20.0):
+    """The lag with y' = a y and u' = b u: y'_{k+1} = 0.9 y'_k + (0.25 a / b) u'_k."""
+    return da.affine_plant(
+        lambda x: 0.9 * x,
+        lambda x: np.full((*np.shape(x), 1), 0.25 * a / b),
+        s=1,
+        dt=dt,
+    )
+
+
+@pytest.mark.parametrize("row", ["RLS-CE"])
+def test_the_classical_rows_on_scales_run_the_same_loop_in_other_units(row):
+    """RLS-CE's weights, prior, random walk and B_0 follow the scales: the row
+    on scales (0, a, b) on the lag in other units gives b u and a y of the
+    row on unit scales on the lag. (STR, GPC and MFAC have only their
+    control weight and gain guard put on the scales, not their RLS priors,
+    so they are not equivariant: docs/reproduction.md.)"""
+    a, b = 0.01, 20.0
+    unit = da.Scenario.for_problem(LAG, fit=False, scales=SignalScales([0], [1], [1]))
+    other = da.Scenario.for_problem(
+        da.Problem(**{**LAG.__dict__, "plant": _lag_in_other_units}),
+        fit=False,
+        scales=SignalScales([0], [a], [b]),
+        r=unit.r * a**2,
+        u_max=unit.u_max * b,
+    )
+    T = 60
+    noise = np.random.default_rng(2).normal(scale=0.01, size=(1, T))
+    y_d = unit.with_(n_steps=T).reference()
+    run_u = da.run_closed_loop(
+        unit.plant(), da.build_controller(row, unit), y_d, noise, x0=[0.2]
+    )
+    run_o = da.run_closed_loop(
+        other.plant(), da.build_controller(row, other), a * y_d, a * noise, x0=[0.2 * a]
+    )
+    np.testing.assert_allclose(run_o.u / b, run_u.u, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(run_o.y / a, run_u.y, rtol=1e-6, atol=1e-9)

@@ -239,7 +239,9 @@ def test_the_search_spaces():
         if row.startswith(("UKF-", "EKF-", "SRUKF-")):
             assert names == idc and {t.target for t in space} == {"scenario"}
         elif row == "RLS-CE":
-            assert names == {"q2", "q_delta"}
+            assert names == {"q2", "q_delta", "P0", "Q_theta"}
+            for t in space:  # the controller part: the row's RLS_PRESET, in range
+                assert t.target == "scenario" or t.low <= t.default <= t.high
         elif row in ("MRAC", "STR", "MFAC", "NN-GD-CE", "GPC"):
             assert names and {t.target for t in space} == {"controller"}
             for t in space:  # the constructors' defaults are in range
@@ -315,10 +317,16 @@ def test_the_first_evaluation_is_the_enqueued_default(tmp_path):
     import optuna
 
     da.tune(INTEGRATOR, ["STR", "RLS-CE"], budget=2, trials=3, jobs=1, out=tmp_path)
-    lam = inspect.signature(da.STRController).parameters["lam"].default
+    params = inspect.signature(da.STRController).parameters
+    lam, n_a = params["lam"].default, params["n_a"].default
     expected = {
-        "STR": {"lam": lam},
-        "RLS-CE": {"q2": INTEGRATOR.q2, "use_q_delta": INTEGRATOR.q_delta != 0},
+        "STR": {"lam": lam, "n_a": n_a},
+        "RLS-CE": {
+            "q2": INTEGRATOR.q2,
+            "use_q_delta": INTEGRATOR.q_delta != 0,
+            "P0": 1.0,
+            "Q_theta": 1e-2,
+        },
     }
     backend = tuning._import_optuna()[1]
     for row, params in expected.items():

@@ -69,7 +69,7 @@ def problem_scales(
 
     c_y and s_y are the middle and half the range of each output's
     reference over the problem's horizon (where the reference is constant,
-    s_y is the larger of 0.1 |c_y| and 3 noise sigmas, and 1 where both are
+    s_y is the larger of 0.1 abs(c_y) and 3 noise sigmas, and 1 where both are
     0). s_u,i is the input that moves the normalised outputs by one over H
     samples, read off the held-step response S_H
     (:func:`~dualadapt.study.held_step_response`): one over the largest

@@ -50,7 +50,7 @@ _WINDOW = 200
 
 
 def held_step_response(problem: Problem, dt=None, *, n_samples: int, amplitude=None):
-    """r_j of the module notes for each input: shape (s, n_samples).
+    """S_j, the step-response matrix whose entries give r_j of the module notes.
 
     Parameters
     ----------

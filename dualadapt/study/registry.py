@@ -27,6 +27,7 @@ from ..control.baselines import (
 )
 from ..control.baselines.gpc import GPC_PRESET
 from ..control.baselines.mfac import MFAC_PRESET
+from ..control.baselines.rls_ce import RLS_PRESET
 from ..control.baselines.self_tuning import STR_PRESET
 from ..control.dual import DualIDCController
 from ..control.policy import PolicyIOSystem
@@ -92,9 +93,13 @@ def build_controller(name: str, scenario: Scenario, **settings) -> PolicyIOSyste
         Supplies Q1, Q2, R, the input bound and the UT settings.
     **settings
         Keyword arguments of the controller's constructor in place of its
-        defaults, for the factories that take them (the baselines MRAC,
-        STR, MFAC and NN-GD-CE; docs/experiments/tune_baselines.py grids
-        them).
+        defaults, for the factories that take them (RLS-CE's ``P0`` and
+        ``Q_theta``, the baselines MRAC, STR, GPC, MFAC and NN-GD-CE;
+        :func:`~dualadapt.tune` tunes them). On a scenario with ``scales``
+        the settings that carry units are read in normalised units (RLS-CE's
+        P0 and Q_theta per parameter's squared unit; GPC's ``lam``, MFAC's
+        ``lambda_``, ``Phi1``, ``b2``, STR's ``b_min`` times powers of
+        s_y / s_u), unlike the constructors, which take the plant's.
 
     Returns
     -------
@@ -240,17 +245,46 @@ def _known_model(scenario: Scenario):
     )
 
 
-def _rls_ce(scenario: Scenario):
+def _rls_ce(scenario: Scenario, P0: float | None = None, Q_theta: float | None = None):
+    """RLS-CE; P0 = c and Q_theta = c (default ``RLS_PRESET``) stand for c I,
+    and with the scenario's scales for c times each parameter's squared unit
+    (:func:`_arx_units`), B_0 = S_y S_u^-1 (I in normalised units)."""
     eye = np.eye(scenario.s)
+    pr = scenario.problem
+    P0 = RLS_PRESET["P0"] if P0 is None else P0
+    Q_theta = RLS_PRESET["Q_theta"] if Q_theta is None else Q_theta
+    units = _arx_units(scenario)
+    theta0 = None
+    if scenario.scales is not None:
+        sc, dx = scenario.scales, scenario.s * (pr.n + pr.p)
+        theta0 = np.zeros((scenario.s, dx + scenario.s + 1))
+        theta0[:, dx : dx + scenario.s] = np.diag(sc.y_scale / sc.u_scale)
     return RLSCEController(
         scenario.s,
-        scenario.problem.n,
-        scenario.problem.p,
+        pr.n,
+        pr.p,
         **_cost_weights(scenario),
+        P0=np.diag(P0 * units**2),
+        Q_theta=np.diag(Q_theta * units**2),
+        theta0=theta0,
         R=scenario.r * eye,
         u_max=scenario.u_max,
         dt=scenario.dt,
     )
+
+
+def _arx_units(scenario: Scenario) -> np.ndarray:
+    """The unit of each parameter of RLS-CE's Theta (row by row: the
+    coefficients of x, of u, the constant), on the scenario's scales: output
+    i's scale over that of the signal it multiplies; ones without scales."""
+    pr, s = scenario.problem, scenario.s
+    d = s * (pr.n + pr.p) + s + 1
+    sc = scenario.scales
+    if sc is None:
+        return np.ones(s * d)
+    x = np.concatenate([np.tile(sc.y_scale, pr.n), np.tile(sc.u_scale, pr.p)])
+    per_signal = np.concatenate([x, sc.u_scale, [1.0]])
+    return (sc.y_scale[:, None] / per_signal[None, :]).ravel()
 
 
 def _mrac(scenario: Scenario, **settings):
@@ -269,14 +303,18 @@ def _gain_scale(scenario: Scenario) -> float:
 
 
 def _scaled_defaults(scenario: Scenario, settings: dict, units: dict) -> dict:
-    """The baseline's preset settings that carry units, on the scenario's
-    scales (``units``: name -> (preset value, power of g)); a setting the
-    caller gives is passed as given, in the plant's units."""
+    """The baseline's settings that carry units, on the scenario's scales
+    (``units``: name -> (preset value, power of g)): the preset's, or the
+    caller's, read in normalised units and times g^power, so that a tuned
+    value means the same on every plant."""
     g = _gain_scale(scenario)
     if g == 1.0:
         return settings
-    fitted = {k: v * g**power for k, (v, power) in units.items()}
-    return {**fitted, **settings}
+    out = dict(settings)
+    for k, (preset_value, power) in units.items():
+        value = out.get(k, preset_value)
+        out[k] = value * g**power
+    return out
 
 
 def _str(scenario: Scenario, **settings):

@@ -54,6 +54,7 @@ from ..control.baselines import (
     NNGDCEController,
     STRController,
 )
+from ..control.baselines.rls_ce import RLS_PRESET
 from . import registry
 from .checkpoints import ResumeMismatch, _differences
 from .datafiles import atomic_write
@@ -253,7 +254,9 @@ _BASELINE_SPACES = {
     "MRAC": _controller_space(
         MRACController, [("gamma", 0.01, 10.0, _LOG), ("alpha", 0.01, 10.0, _LOG)]
     ),
-    "STR": _controller_space(STRController, [("lam", 0.9, 0.9999, {})]),
+    "STR": _controller_space(
+        STRController, [("lam", 0.9, 0.9999, {}), ("n_a", 1, 2, {"integer": True})]
+    ),
     "MFAC": _controller_space(
         MFACController, [("rho", 0.05, 1.0, {}), ("lambda_", 0.01, 10.0, _LOG)]
     ),
@@ -271,11 +274,26 @@ _BASELINE_SPACES = {
 }
 
 
+#: RLS-CE's prior P0 and random walk Q_theta (numbers c for c I, on the
+#: scenario's scales: the registry's RLS-CE row).
+_RLS_SPACE = (
+    Tunable("P0", 1e-3, 1e2, log=True, target="controller", default=RLS_PRESET["P0"]),
+    Tunable(
+        "Q_theta",
+        1e-8,
+        1.0,
+        log=True,
+        target="controller",
+        default=RLS_PRESET["Q_theta"],
+    ),
+)
+
+
 def _default_space(name: str) -> tuple[Tunable, ...]:
     if name.startswith(("UKF-", "EKF-", "SRUKF-")):
         return _IDC_SPACE
-    if name == "RLS-CE":
-        return (_IDC_SPACE[0], _IDC_SPACE[4])  # q2, q_delta
+    if name == "RLS-CE":  # q2, q_delta, and the RLS prior and random walk
+        return (_IDC_SPACE[0], _IDC_SPACE[4], *_RLS_SPACE)
     return _BASELINE_SPACES.get(name, ())
 
 
