@@ -79,9 +79,10 @@ def main(argv=None) -> None:
             settings=tuning.settings,
             chunk=max(1, args.trials // args.jobs),
         )
+        # the rows left untuned run their default in ``held`` already
         plain = da.run_study(
             problem,
-            applies,
+            tuned_rows,
             trials=args.trials,
             seed=0,
             jobs=args.jobs,
@@ -110,7 +111,8 @@ def main(argv=None) -> None:
             )
             if r in untuned:
                 text = "not tuned"
-            print(f"| {r} | {median(held, r):.4g} | {median(plain, r):.4g} | {text} |")
+            base = median(plain if r in tuned_rows else held, r)
+            print(f"| {r} | {median(held, r):.4g} | {base:.4g} | {text} |")
         dual = min(
             (r for r in applies if r in DUAL + DUAL_EXTRA),
             key=lambda r: median(held, r),
