@@ -274,8 +274,9 @@ def _build_parser() -> argparse.ArgumentParser:
         default=None,
         help="comma-separated rows to tune, each with a search space (None: "
         "the UKF and EKF rows and RLS-CE); the dual and IDC rows tune q2, p0, "
-        "q_rho, z0_bound, q_delta, RLS-CE q2, q_delta, the baselines MRAC, "
-        "STR, MFAC, NN-GD-CE and GPC their constructors' arguments",
+        "q_rho, z0_bound, q_delta, RLS-CE q2, q_delta, P0, Q_theta, STR lam "
+        "and n_a, the baselines MRAC, MFAC, NN-GD-CE and GPC their "
+        "constructors' arguments",
     )
     tu.add_argument(
         "--budget",

@@ -356,3 +356,12 @@ def test_the_classical_rows_on_scales_run_the_same_loop_in_other_units(row):
     )
     np.testing.assert_allclose(run_o.u / b, run_u.u, rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(run_o.y / a, run_u.y, rtol=1e-6, atol=1e-9)
+
+
+def test_for_problem_fits_the_problem_as_changed():
+    """A bound, noise or dt given to for_problem is the one the defaults fit."""
+    changed = da.Scenario.for_problem(LAG, u_max=2.0, noise_var=4e-4)
+    by_hand = da.Problem(**{**LAG.__dict__, "u_max": 2.0, "noise_var": 4e-4})
+    assert changed.scales == da.problem_scales(by_hand)
+    np.testing.assert_allclose(changed.scales.u_scale, [2.0])  # at most u_max
+    assert changed.r == 4e-4

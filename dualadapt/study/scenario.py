@@ -245,8 +245,10 @@ class Scenario:
             "hidden_f": problem.hidden[0],
             "hidden_g": problem.hidden[1],
         }
-        if fit:
-            base.update(problem_defaults(problem, changes.get("dt", problem.dt)))
+        if fit:  # on the problem as changed: its range, bound, noise, horizon
+            stated = ("n_steps", "dt", "noise_var", "u_max")
+            seen = replace(problem, **{k: changes[k] for k in stated if k in changes})
+            base.update(problem_defaults(seen))
         merged = {**base, **dict(problem.settings), **changes}
         if fit and (merged.get("horizon") or 1) > 1 and "problem" not in changes:
             merged["problem"] = predictive_regressor(problem)
