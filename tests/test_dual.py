@@ -330,7 +330,9 @@ def test_q2_offset_on_the_quadruple_tank_goes_with_q2_zero():
         "Q2": {"q2": 0.01},
         "Q_delta": {"q2": 0.0, "q_delta": 0.01},
     }.items():
-        sc = da.Scenario.for_problem(problem, noise_var=1e-6, r=1e-6, **changes)
+        sc = da.Scenario.for_problem(  # the preset numbers the docstring reads
+            problem, fit=False, noise_var=1e-6, r=1e-6, **changes
+        )
         plant, ctrl = sc.plant(), sc.controller()
         seeds = [da.study.trial_seed(0, t) for t in range(4)]
         streams = [da.trial_streams(q) for q in seeds]
