@@ -289,7 +289,7 @@ def test_the_horizon_rule_reads_an_unstable_plant_only_while_it_is_in_range():
     (at the default fraction 0.3, j = 1)."""
     from tests.test_study import RUNAWAY
 
-    kw = {"max_horizon": 200, "fraction": 0.8}
+    kw = {"max_horizon": 200, "fraction": 0.8, "window": 200}
     assert da.horizon_for_problem(RUNAWAY, y_range=0.06, **kw) == 3
     assert da.horizon_for_problem(RUNAWAY, **kw) > 150
 

@@ -46,7 +46,7 @@ DEFAULT_MAX_HORIZON = 60
 _FRACTION = 0.3
 
 #: Samples of the held-step response the rule reads.
-_WINDOW = 200
+_WINDOW = 100
 
 
 def held_step_response(problem: Problem, dt=None, *, n_samples: int, amplitude=None):
@@ -117,7 +117,7 @@ def horizon_for_problem(
     fraction : float
         Share of the largest gain per sample that sets H (0 < fraction <= 1).
     window : int
-        Samples of the held-step response read (default 200).
+        Samples of the held-step response read (default 100).
     amplitude : float, optional
         The held step a (default u_max / 10, or 0.1 without a bound).
     y_range : float, optional
