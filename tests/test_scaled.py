@@ -365,3 +365,40 @@ def test_for_problem_fits_the_problem_as_changed():
     assert changed.scales == da.problem_scales(by_hand)
     np.testing.assert_allclose(changed.scales.u_scale, [2.0])  # at most u_max
     assert changed.r == 4e-4
+
+
+@pytest.mark.parametrize("estimator", ["ukf", "ekf"])
+def test_the_gain_prior_starts_the_model_at_b0_times_the_normalised_unit(estimator):
+    """With z_0 = 0 the networks and the ARX part give f~ = c_y and G~ = 0
+    (their UT means too: the sigma points are symmetric about z = 0), so
+    with gain_prior b0 the first certainty-equivalence input is the
+    one-step law on f = c_y, G = b0 s_y / s_u, written out here."""
+    sc = da.Scenario.for_problem(LAG).with_(
+        estimator=estimator, mode="hce", z0_bound=0.0, gain_prior=2.0
+    )
+    assert da.Scenario.for_problem(LAG).gain_prior == 1.0  # H = 1: the default
+    np.testing.assert_allclose(sc.nominal_gain(), [[1.0 / 4.0]])  # s_y / s_u
+    ctrl = sc.controller()
+    state = ctrl.core.initial_state()
+    y0, y_d1 = np.array([0.2]), np.array([1.5])
+    u0 = ctrl.core.advance(state, y0, y_d1)[0]
+    Q1, Q2, _ = sc.cost_weights()
+    G = 2.0 * 0.25 * np.eye(1)
+    f = sc.scales.y_centre
+    by_hand = np.linalg.solve(G.T @ Q1 @ G + Q2, G.T @ Q1 @ (y_d1 - f))
+    np.testing.assert_allclose(u0, by_hand, rtol=1e-7)
+    # without the prior the model has no gain yet, and HCE does nothing
+    plain = sc.with_(gain_prior=0.0).controller()
+    np.testing.assert_allclose(
+        plain.core.advance(plain.core.initial_state(), y0, y_d1)[0], [0.0], atol=1e-8
+    )
+
+
+def test_the_gain_prior_is_checked_and_kept_off_where_the_horizon_is_longer():
+    with pytest.raises(TypeError, match="gain_prior"):
+        da.Scenario(gain_prior="1")
+    with pytest.raises(TypeError, match="gain_prior"):
+        da.Scenario(gain_prior=float("nan"))
+    assert da.PAPER.gain_prior == 0.0
+    sc = da.Scenario.for_problem(PROBLEMS["van-der-pol"])
+    assert sc.horizon > 1 and sc.gain_prior == 0.0

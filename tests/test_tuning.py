@@ -233,7 +233,7 @@ def test_a_file_that_is_not_a_settings_file_is_refused(tmp_path):
 # -- tune --------------------------------------------------------------------
 def test_the_search_spaces():
     assert set(tuning.SEARCH_SPACES) == set(registry.controller_names())
-    idc = {"q2", "p0", "q_rho", "z0_bound", "q_delta"}
+    idc = {"q2", "p0", "q_rho", "z0_bound", "q_delta", "gain_prior"}
     for row, space in tuning.SEARCH_SPACES.items():
         names = {t.name for t in space}
         if row.startswith(("UKF-", "EKF-", "SRUKF-")):

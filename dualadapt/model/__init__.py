@@ -17,7 +17,7 @@ from .affine import RegressorLayout, affine_output
 from .basis import BasisApproximator, gaussian_rbf, rbf_approximator
 from .composite import RESIDUAL_PRIOR, SumApproximator, linear_residual_approximator
 from .networks import NetworkLayout, sigmoid
-from .nominal import NominalModel
+from .nominal import ConstantGain, NominalModel
 from .plants import AffinePlant, affine_plant, paper_f, paper_G, paper_plant
 from .sampled import IntegrationError, SampledSystem, sampled_system
 from .scaled import ScaledApproximator, SignalScales
@@ -48,6 +48,7 @@ __all__ = [
     "linear_residual_approximator",
     "sampled_system",
     "NetworkLayout",
+    "ConstantGain",
     "NominalModel",
     "RegressorLayout",
     "affine_output",

@@ -24,7 +24,7 @@ import numpy as np
 from .._validation import dimension_error, parameter_error
 from .broadcast import broadcasts
 
-__all__ = ["NominalModel"]
+__all__ = ["ConstantGain", "NominalModel"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,3 +100,40 @@ class NominalModel:
         f0 = np.zeros((*batch, self.s)) if self.f0 is None else self.f0(x)
         G0 = np.zeros((*batch, self.s, self.s)) if self.G0 is None else self.G0(x)
         return np.asarray(f0, dtype=float), np.asarray(G0, dtype=float)
+
+
+@dataclass(frozen=True, eq=False)
+class ConstantGain:
+    """G0(x) = B for every regressor: a constant nominal input gain.
+
+    A picklable G0 for :class:`NominalModel` (a lambda does not travel to a
+    study's worker processes). The studies use it for the gain prior
+    (:attr:`~dualadapt.study.scenario.Scenario.gain_prior`).
+
+    Parameters
+    ----------
+    B : array_like, shape (s, s)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> G0 = ConstantGain(np.diag([2.0, 3.0]))
+    >>> G0(np.zeros((4, 6))).shape
+    (4, 2, 2)
+    """
+
+    B: np.ndarray
+
+    def __post_init__(self):
+        B = np.array(self.B, dtype=float)
+        if B.ndim != 2 or B.shape[0] != B.shape[1]:
+            raise parameter_error(
+                "B", "ConstantGain", "be a square (s, s) matrix", self.B
+            )
+        if not np.all(np.isfinite(B)):
+            raise parameter_error("B", "ConstantGain", "be finite", self.B)
+        object.__setattr__(self, "B", B)
+
+    def __call__(self, x) -> np.ndarray:
+        """B for each regressor: shape ``(*x.shape[:-1], s, s)``."""
+        return np.broadcast_to(self.B, (*np.shape(x)[:-1], *self.B.shape)).copy()

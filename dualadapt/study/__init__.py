@@ -14,7 +14,12 @@
 - :mod:`.tuning`: equal-budget tuning of the rows (Optuna) and the settings file.
 """
 
-from .defaults import predictive_regressor, problem_defaults, problem_scales
+from .defaults import (
+    predictive_regressor,
+    problem_defaults,
+    problem_horizon,
+    problem_scales,
+)
 from .gain_check import OneStepGainReport, check_one_step_gain
 from .horizon import DEFAULT_MAX_HORIZON, held_step_response, horizon_for_problem
 from .montecarlo import (
@@ -89,6 +94,7 @@ __all__ = [
     "horizon_for_problem",
     "predictive_regressor",
     "problem_defaults",
+    "problem_horizon",
     "problem_scales",
     "controller_applies",
     "controller_names",

@@ -23,6 +23,16 @@ derives the scale-dependent settings from what a problem states:
   learns a near-linear plant at the rate of RLS;
 - **the noise**: R is the problem's noise variance, or where the problem
   states none, (1e-3 s_y)^2.
+- **the gain prior** (:attr:`~dualadapt.study.scenario.Scenario.gain_prior`):
+  where H = 1 one normalised unit of input moves the outputs by about one
+  in one sample (the choice of s_u), so the model starts from
+  G~ = b_0 S_y S_u^-1, the gain of one normalised unit, which RLS-CE
+  starts from too: b_0 = +-1, the sign of the step test's one-step gain,
+  where its diagonal has one sign and is at least a third of one
+  normalised unit on every channel; else (a plant whose inputs act mostly
+  across channels, a gain that u_max caps well below the reference's
+  range, or H > 1, where the one-step gain is a fraction of S_H) b_0 = 0
+  and the model starts from the networks' own G~.
 
 A problem that sets a field in its ``settings`` keeps it (the paper's
 problem keeps the paper's preset: no scales, H = 1, the MLPs), and so does a
@@ -42,13 +52,19 @@ import numpy as np
 from ..model.scaled import SignalScales
 from ..model.stepping import plant_signals
 from .gain_check import check_one_step_gain
-from .horizon import held_step_response, horizon_for_problem
+from .horizon import (
+    DEFAULT_WINDOW,
+    held_step_response,
+    horizon_from_response,
+    step_amplitude,
+)
 from .problem import Problem
 
 __all__ = [
     "FITTED_APPROXIMATOR",
     "predictive_regressor",
     "problem_defaults",
+    "problem_horizon",
     "problem_scales",
     "warn_one_step_misfit",
 ]
@@ -77,7 +93,8 @@ def problem_scales(
     normalised gain is of order one where the plant needs less than u_max
     to cover the reference's range; it is the order of magnitude of the
     gain that a step test before commissioning gives, not its value (the
-    weights still start at zero mean).
+    weights start at zero mean; the gain prior of :func:`problem_defaults`
+    uses the step test's sign).
 
     Parameters
     ----------
@@ -102,58 +119,103 @@ def problem_scales(
     [0.3]
     """
     dt = problem.dt if dt is None else float(dt)
+    if horizon is None:
+        return _fitted(problem, dt)[0]
+    S = None
+    if horizon > 0:  # 0: no step test, u_max alone
+        try:
+            S = held_step_response(problem, dt, n_samples=horizon)[-1]
+        except Exception:  # the horizon rule has warned already
+            pass
+    return _scales(problem, *_reference_range(problem, dt), S)
+
+
+def problem_horizon(problem: Problem, dt: float | None = None) -> int:
+    """The horizon H the fitted defaults give a problem at dt.
+
+    :func:`~dualadapt.study.horizon_for_problem` with the reference's range
+    as ``y_range``, once per problem and dt; 1 where the plant cannot be
+    stepped (with a warning) or its signals do not map.
+
+    Parameters
+    ----------
+    problem : Problem
+    dt : float, optional
+        Sampling period (default the problem's).
+
+    Returns
+    -------
+    int
+    """
+    return _fitted(problem, problem.dt if dt is None else float(dt))[1]
+
+
+def _reference_range(problem: Problem, dt: float) -> tuple:
+    """c_y and s_y of :func:`problem_scales`: from the reference."""
     y_d = problem.make_reference(problem.n_steps + 1, dt)
     high, low = np.max(y_d, axis=1), np.min(y_d, axis=1)
     centre, half = (high + low) / 2.0, (high - low) / 2.0
     flat = half <= 1e-12 * np.maximum(np.abs(centre), 1.0)
     floor = np.maximum(0.1 * np.abs(centre), 3.0 * np.sqrt(problem.noise_var))
-    half = np.where(flat, np.where(floor > 0, floor, 1.0), half)
+    return centre, np.where(flat, np.where(floor > 0, floor, 1.0), half)
+
+
+def _scales(problem: Problem, centre, half, S_H) -> SignalScales:
+    """The scales from the reference's centre and half range and S_H, the
+    held-step response at H (None: no step test, s_u = u_max)."""
     u_max = np.inf if problem.u_max is None else float(problem.u_max)
-    if horizon is None:
-        horizon = _fitted(problem, dt)[1]
-    H = horizon
     u_scale = np.full(problem.s, 1.0 if problem.u_max is None else u_max)
-    S = None
-    if H > 0:  # 0: no step test, u_max alone
-        try:
-            S = held_step_response(problem, dt, n_samples=H)[-1]
-        except Exception:  # the horizon rule has warned already
-            pass
-    if S is not None:
-        gain = np.max(np.abs(S) / half[:, None], axis=0)  # per input
+    if S_H is not None:
+        gain = np.max(np.abs(S_H) / half[:, None], axis=0)  # per input
         with np.errstate(divide="ignore"):
             u_scale = np.where(gain > 0, np.minimum(1.0 / gain, u_max), u_scale)
         u_scale = np.where(np.isfinite(u_scale), u_scale, 1.0)
     return SignalScales(centre, half, u_scale)
 
 
+#: The gain prior's test: the step test's normalised one-step gain is at
+#: least this on every channel's diagonal (B_0 within a factor of three of
+#: it; chosen on seed 1000: docs/reproduction.md).
+GAIN_PRIOR_MATCH = 1.0 / 3.0
+
+
 @lru_cache(maxsize=128)
-def _horizon(problem: Problem, dt: float, y_range: float | None = None) -> int:
-    """The horizon rule, once per problem and dt (it steps the plant)."""
+def _fitted(problem: Problem, dt: float) -> tuple:
+    """(scales, H, gain prior) of a problem at dt from one held-step response
+    of the plant; for a plant whose signals do not map (a study refuses it
+    with its own message) the reference's scales, 1 and 0."""
     try:
-        return horizon_for_problem(problem, dt, y_range=y_range)
+        plant_signals(problem.make_plant(dt), problem.s, _OWNER, **problem.signals)
+    except (ValueError, TypeError):
+        return _scales(problem, *_reference_range(problem, dt), None), 1, 0.0
+    a = step_amplitude(problem)
+    centre, half = _reference_range(problem, dt)
+    y_range = float(2.0 * np.max(half))
+    try:
+        S = held_step_response(problem, dt, n_samples=DEFAULT_WINDOW, amplitude=a)
     except Exception as err:  # a plant the step test cannot run: say so
         warnings.warn(
             f"the horizon rule could not step the '{problem.name}' plant "
             f"({type(err).__name__}: {err}); the defaults use H = 1. Set "
             "Scenario.horizon by hand (check_one_step_gain tells whether "
             "u_k shows in y_{k+1}).",
-            stacklevel=3,
+            stacklevel=4,
         )
-        return 1
+        return problem_scales(problem, dt, horizon=1), 1, 0.0
+    H = horizon_from_response(S, a, y_range=y_range)
+    scales = _scales(problem, centre, half, S[H - 1])
+    return scales, H, _gain_prior(scales, S[0]) if H == 1 else 0.0
 
 
-@lru_cache(maxsize=128)
-def _fitted(problem: Problem, dt: float) -> tuple:
-    """(scales, H) of a problem at dt; for a plant whose signals do not map
-    (a study refuses it with its own message) the reference's scales and 1."""
-    try:
-        plant_signals(problem.make_plant(dt), problem.s, _OWNER, **problem.signals)
-    except (ValueError, TypeError):
-        return problem_scales(problem, dt, horizon=0), 1
-    y_range = float(2.0 * np.max(problem_scales(problem, dt, horizon=0).y_scale))
-    H = _horizon(problem, dt, y_range)
-    return problem_scales(problem, dt, H), H
+def _gain_prior(scales: SignalScales, S_1: np.ndarray) -> float:
+    """b_0 = +-1 where the normalised one-step gain's diagonal has one sign
+    and at least GAIN_PRIOR_MATCH in size on every channel (so that
+    b_0 S_y S_u^-1 is the step test's gain to a factor of three), else 0."""
+    d = np.diag(S_1) * scales.u_scale / scales.y_scale
+    for sign in (1.0, -1.0):
+        if np.all(sign * d >= GAIN_PRIOR_MATCH):
+            return sign
+    return 0.0
 
 
 def problem_defaults(problem: Problem, dt: float | None = None) -> dict:
@@ -168,14 +230,20 @@ def problem_defaults(problem: Problem, dt: float | None = None) -> dict:
     Returns
     -------
     dict
-        ``scales``, ``horizon``, ``approximator`` and ``r``.
+        ``scales``, ``horizon``, ``approximator``, ``r`` and ``gain_prior``.
     """
     dt = problem.dt if dt is None else float(dt)
-    scales, H = _fitted(problem, dt)
+    scales, H, gain_prior = _fitted(problem, dt)
     r = problem.noise_var
     if not r > 0:
         r = float(np.min(NOISE_FLOOR * scales.y_scale) ** 2)
-    return {"scales": scales, "horizon": H, "approximator": FITTED_APPROXIMATOR, "r": r}
+    return {
+        "scales": scales,
+        "horizon": H,
+        "approximator": FITTED_APPROXIMATOR,
+        "r": r,
+        "gain_prior": gain_prior,
+    }
 
 
 @lru_cache(maxsize=128)

@@ -35,7 +35,14 @@ from .._validation import check_positive_int, check_positive_real, parameter_err
 from ..model.stepping import batch_plant
 from .problem import Problem
 
-__all__ = ["DEFAULT_MAX_HORIZON", "horizon_for_problem", "held_step_response"]
+__all__ = [
+    "DEFAULT_MAX_HORIZON",
+    "DEFAULT_WINDOW",
+    "held_step_response",
+    "horizon_for_problem",
+    "horizon_from_response",
+    "step_amplitude",
+]
 
 _OWNER = "horizon_for_problem"
 
@@ -45,8 +52,14 @@ DEFAULT_MAX_HORIZON = 60
 #: Share of the largest gain per sample that sets H.
 _FRACTION = 0.3
 
-#: Samples of the held-step response the rule reads.
-_WINDOW = 100
+#: Samples of the held-step response the rule reads (window).
+DEFAULT_WINDOW = 100
+
+
+def step_amplitude(problem: Problem) -> float:
+    """The held step a of the rule: u_max / 10, or 0.1 without a bound (small,
+    so that a nonlinear plant shows its time scales near x0)."""
+    return 0.1 if problem.u_max is None else 0.1 * float(problem.u_max)
 
 
 def held_step_response(problem: Problem, dt=None, *, n_samples: int, amplitude=None):
@@ -75,7 +88,7 @@ def held_step_response(problem: Problem, dt=None, *, n_samples: int, amplitude=N
         )
     n_samples = check_positive_int(n_samples, "n_samples", _OWNER)
     if amplitude is None:
-        amplitude = 0.1 if problem.u_max is None else 0.1 * problem.u_max
+        amplitude = step_amplitude(problem)
     a = check_positive_real(amplitude, "amplitude", _OWNER)
     plant = problem.make_plant(None if dt is None else dt)
     bp = batch_plant(plant, owner=_OWNER, u=problem.u, y=problem.y, e=problem.e)
@@ -101,7 +114,7 @@ def horizon_for_problem(
     *,
     max_horizon: int = DEFAULT_MAX_HORIZON,
     fraction: float = _FRACTION,
-    window: int = _WINDOW,
+    window: int = DEFAULT_WINDOW,
     amplitude=None,
     y_range: float | None = None,
 ) -> int:
@@ -150,11 +163,44 @@ def horizon_for_problem(
             "problem", _OWNER, "be a dualadapt Problem", problem, TypeError
         )
     if amplitude is None:
-        amplitude = 0.1 if problem.u_max is None else 0.1 * problem.u_max
+        amplitude = step_amplitude(problem)
     a = check_positive_real(amplitude, "amplitude", _OWNER)
     if y_range is not None:
         y_range = check_positive_real(y_range, "y_range", _OWNER)
     S = held_step_response(problem, dt, n_samples=window, amplitude=a)
+    return horizon_from_response(
+        S, a, max_horizon=max_horizon, fraction=fraction, y_range=y_range
+    )
+
+
+def horizon_from_response(
+    S: np.ndarray,
+    amplitude: float,
+    *,
+    max_horizon: int = DEFAULT_MAX_HORIZON,
+    fraction: float = _FRACTION,
+    y_range: float | None = None,
+) -> int:
+    """The rule of :func:`horizon_for_problem` on a held-step response.
+
+    For a caller that has S already (:func:`~dualadapt.study.problem_defaults`
+    reads the scales off the same response), so the plant is stepped once.
+
+    Parameters
+    ----------
+    S : ndarray, shape (window, s, s)
+        :func:`held_step_response` at the step ``amplitude``.
+    amplitude : float
+        The held step a that S was made with.
+    max_horizon, fraction, y_range
+        As for :func:`horizon_for_problem` (checked there).
+
+    Returns
+    -------
+    int
+        1 <= H <= max_horizon.
+    """
+    a, window = amplitude, S.shape[0]
     j = np.arange(1, window + 1)
     horizons = [1]
     for i in range(S.shape[-1]):

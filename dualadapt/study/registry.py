@@ -34,8 +34,7 @@ from ..control.policy import PolicyIOSystem
 from ..model.basis import BasisApproximator
 from ..model.composite import _unit_basis  # the constant basis, G~ = b
 from ..model.plants import AffinePlant
-from .defaults import _horizon as problem_horizon
-from .defaults import predictive_regressor
+from .defaults import predictive_regressor, problem_horizon
 from .scenario import PAPER_TABLE1, Scenario
 
 __all__ = [
@@ -256,9 +255,9 @@ def _rls_ce(scenario: Scenario, P0: float | None = None, Q_theta: float | None =
     units = _arx_units(scenario)
     theta0 = None
     if scenario.scales is not None:
-        sc, dx = scenario.scales, scenario.s * (pr.n + pr.p)
+        dx = scenario.s * (pr.n + pr.p)
         theta0 = np.zeros((scenario.s, dx + scenario.s + 1))
-        theta0[:, dx : dx + scenario.s] = np.diag(sc.y_scale / sc.u_scale)
+        theta0[:, dx : dx + scenario.s] = scenario.nominal_gain()
     return RLSCEController(
         scenario.s,
         pr.n,

@@ -19,6 +19,7 @@ from ..control.dual import DualIDCController
 from ..control.idc import MODES
 from ..control.predictive import check_horizon
 from ..control.probing import DEFAULT_PROBE_HORIZON, check_probe_horizon
+from ..model.nominal import ConstantGain
 from ..model.plants import paper_plant
 from ..model.scaled import SignalScales
 from ..model.signals import paper_reference
@@ -79,7 +80,12 @@ def paper_problem(square_hz: float = preset.SQUARE_HZ) -> Problem:
         params=(("square_hz", float(square_hz)),),
         hidden=(preset.HIDDEN_F, preset.HIDDEN_G),
         # the paper preset: the signals unscaled, the one-step law, the MLPs
-        settings=(("scales", None), ("horizon", None), ("approximator", "mlp")),
+        settings=(
+            ("scales", None),
+            ("horizon", None),
+            ("approximator", "mlp"),
+            ("gain_prior", 0.0),
+        ),
         notes="Input bound |u_i| <= 4 and the 0.5 Hz square wave are ours.",
     )
 
@@ -152,6 +158,16 @@ class Scenario:
         to the scales (:meth:`cost_weights`). None (default, the paper
         preset): the signals as they are. :meth:`for_problem` derives them
         (:func:`~dualadapt.study.problem_defaults`).
+    gain_prior : float
+        b_0 of the model's initial input gain (ours): the controller's model
+        gets the nominal G0 = b_0 B_0 (:class:`~dualadapt.model.ConstantGain`,
+        the networks learn the residual), where B_0 = S_y S_u^-1 is the gain
+        of one normalised unit (:meth:`nominal_gain`, I without scales) and
+        RLS-CE's initial gain. 0 (default, the paper): G~ starts at the
+        networks' own. :meth:`for_problem` sets +-1, the sign of the step
+        test, where the horizon is 1 and the test's normalised one-step gain
+        is within a factor of three of +-I on the diagonal
+        (:func:`~dualadapt.study.problem_defaults`), else 0.
     """
 
     problem: Problem = PAPER_PROBLEM
@@ -178,6 +194,7 @@ class Scenario:
     beta: float = preset.BETA
     y_bound: float | str | None = "auto"
     scales: SignalScales | None = None
+    gain_prior: float = 0.0
 
     def __post_init__(self):
         owner = "Scenario"
@@ -201,6 +218,18 @@ class Scenario:
         object.__setattr__(
             self, "y_bound", check_output_bound(self.y_bound, "y_bound", owner)
         )
+        if (
+            isinstance(self.gain_prior, bool)
+            or not isinstance(self.gain_prior, (int, float, np.integer, np.floating))
+            or not np.isfinite(self.gain_prior)
+        ):
+            raise parameter_error(
+                "gain_prior",
+                owner,
+                "be a finite real number",
+                self.gain_prior,
+                TypeError,
+            )
         if self.scales is not None:
             if not isinstance(self.scales, SignalScales):
                 raise parameter_error(
@@ -353,7 +382,25 @@ class Scenario:
             name=name,
             z0_bound=self.z0_bound,
             scales=self.scales,
+            G0=ConstantGain(self.gain_prior * self.nominal_gain())
+            if self.gain_prior
+            else None,
         )
+
+    def nominal_gain(self) -> np.ndarray:
+        """B_0 = S_y S_u^-1, the input gain of one normalised unit.
+
+        The gain that moves each normalised output by one per normalised
+        input (I without ``scales``): RLS-CE's initial gain, and with
+        :attr:`gain_prior` b_0 the dual rows' nominal G0 = b_0 B_0.
+
+        Returns
+        -------
+        ndarray, shape (s, s)
+        """
+        if self.scales is None:
+            return np.eye(self.s)
+        return np.diag(self.scales.y_scale / self.scales.u_scale)
 
     def cost_weights(self):
         """Q1, Q2 and Q_Delta of the law, in the plant's units.

@@ -11,12 +11,12 @@ reported studies. The settings chosen are written to a JSON file
 
 What is tuned, per row (:data:`~dualadapt.study.SEARCH_SPACES`): the dual and IDC rows
 (UKF-, EKF-, SRUKF-) the :class:`~dualadapt.study.scenario.Scenario` fields
-of their filter and law (q2, p0, q_rho, z0_bound, q_delta); RLS-CE q2 and
-q_delta; the baselines MRAC, STR, MFAC, NN-GD-CE and GPC the keyword
-arguments of their constructors, over ranges around the grids of
-docs/experiments/tune_baselines.py. The rows that have nothing to tune
-(Known-model, the Gain- rows) have an empty space, and :func:`~dualadapt.tune`
-refuses them.
+of their filter, law and model (q2, p0, q_rho, z0_bound, q_delta,
+gain_prior); RLS-CE q2 and q_delta; the baselines MRAC, STR, MFAC,
+NN-GD-CE and GPC the keyword arguments of their constructors, over ranges
+around the grids of docs/experiments/tune_baselines.py. The rows that have
+nothing to tune (Known-model, the Gain- rows) have an empty space, and
+:func:`~dualadapt.tune` refuses them.
 
 Optuna is an optional dependency (``pip install "dualadapt[tune]"``),
 imported by :func:`~dualadapt.tune` only.
@@ -242,6 +242,7 @@ _IDC_SPACE = (
     Tunable("q_rho", 1e-10, 1e-3, log=True),
     Tunable("z0_bound", 0.02, 1.0),
     Tunable("q_delta", 1e-4, 1.0, log=True, zero=True),
+    Tunable("gain_prior", 0.1, 3.0, log=True, zero=True),
 )
 
 _LOG = {"log": True}
