@@ -43,6 +43,10 @@ def test_stored_notebook_is_executed_and_has_a_fast_mode(name):
 def test_notebook_runs_in_fast_mode(name, monkeypatch):
     monkeypatch.setenv("DUALADAPT_FAST", "1")  # inherited by the kernel
     monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
+    # one BLAS thread, as run_study's workers have: the notebooks' direct
+    # simulate/run_closed_loop calls factor small matrices, which two
+    # threads on a busy 2-core machine make several times slower
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
     nb = nbformat.read(NOTEBOOKS / name, as_version=4)
     client = nbclient.NotebookClient(
         nb,

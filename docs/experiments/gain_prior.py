@@ -22,10 +22,20 @@ import numpy as np
 
 import dualadapt as da
 from dualadapt.problems import PROBLEMS
+from dualadapt.study import held_step_response
 
 sys.path.insert(0, os.path.dirname(__file__))
 
 SKIP = ("paper", "quadruple-tank-non-min-phase")  # the preset; H = 45 (costly)
+
+
+def test_diagonal(scenario) -> str:
+    """diag(S_y^-1 S_1 S_u): the step test's normalised one-step gain, the
+    number the defaults' rule reads (dualadapt.study.defaults)."""
+    S_1 = held_step_response(scenario.problem, scenario.dt, n_samples=1)[0]
+    sc = scenario.scales
+    d = np.diag(S_1) * sc.u_scale / sc.y_scale
+    return ", ".join(f"{v:.2f}" for v in d)
 
 
 def main(argv=None) -> None:
@@ -42,8 +52,12 @@ def main(argv=None) -> None:
         from defaults_unseen import PLANTS
 
         problems = list(PLANTS)
-    print("| problem | H | default b_0 | " + " | ".join(rows) + " | RLS-CE |")
-    print("|---" * (len(rows) + 4) + "|")
+    print(
+        "| problem | H | test's diagonal | default b_0 | "
+        + " | ".join(rows)
+        + " | RLS-CE |"
+    )
+    print("|---" * (len(rows) + 5) + "|")
     for problem in problems:
         base = da.Scenario.for_problem(problem)
         cells = {r: [] for r in rows}
@@ -62,7 +76,8 @@ def main(argv=None) -> None:
         rls = np.median(np.where(res.diverged["RLS-CE"], np.inf, res.costs["RLS-CE"]))
         line = " | ".join(" -> ".join(cells[r]) for r in rows)
         print(
-            f"| `{problem.name}` | {base.horizon} | {base.gain_prior:g} | {line} "
+            f"| `{problem.name}` | {base.horizon} | {test_diagonal(base)} | "
+            f"{base.gain_prior:g} | {line} "
             f"| {rls:.3g} |",
             flush=True,
         )

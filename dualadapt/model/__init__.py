@@ -17,7 +17,7 @@ from .affine import RegressorLayout, affine_output
 from .basis import BasisApproximator, gaussian_rbf, rbf_approximator
 from .composite import RESIDUAL_PRIOR, SumApproximator, linear_residual_approximator
 from .networks import NetworkLayout, sigmoid
-from .nominal import ConstantGain, NominalModel
+from .nominal import NominalModel, constant_gain
 from .plants import AffinePlant, affine_plant, paper_f, paper_G, paper_plant
 from .sampled import IntegrationError, SampledSystem, sampled_system
 from .scaled import ScaledApproximator, SignalScales
@@ -48,8 +48,8 @@ __all__ = [
     "linear_residual_approximator",
     "sampled_system",
     "NetworkLayout",
-    "ConstantGain",
     "NominalModel",
+    "constant_gain",
     "RegressorLayout",
     "affine_output",
     "affine_plant",

@@ -18,13 +18,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
 from .._validation import dimension_error, parameter_error
 from .broadcast import broadcasts
 
-__all__ = ["ConstantGain", "NominalModel"]
+__all__ = ["NominalModel", "constant_gain"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,38 +103,36 @@ class NominalModel:
         return np.asarray(f0, dtype=float), np.asarray(G0, dtype=float)
 
 
-@dataclass(frozen=True, eq=False)
-class ConstantGain:
+def constant_gain(B) -> Callable:
     """G0(x) = B for every regressor: a constant nominal input gain.
 
     A picklable G0 for :class:`NominalModel` (a lambda does not travel to a
     study's worker processes). The studies use it for the gain prior
-    (:attr:`~dualadapt.study.scenario.Scenario.gain_prior`).
+    (``gain_prior`` of :class:`~dualadapt.study.scenario.Scenario`).
 
     Parameters
     ----------
     B : array_like, shape (s, s)
 
+    Returns
+    -------
+    callable
+        ``G0(x) -> (*x.shape[:-1], s, s)``, B for each regressor.
+
     Examples
     --------
     >>> import numpy as np
-    >>> G0 = ConstantGain(np.diag([2.0, 3.0]))
+    >>> G0 = constant_gain(np.diag([2.0, 3.0]))
     >>> G0(np.zeros((4, 6))).shape
     (4, 2, 2)
     """
+    B = np.array(B, dtype=float)
+    if B.ndim != 2 or B.shape[0] != B.shape[1]:
+        raise parameter_error("B", "constant_gain", "be a square (s, s) matrix", B)
+    if not np.all(np.isfinite(B)):
+        raise parameter_error("B", "constant_gain", "be finite", B)
+    return partial(_broadcast_gain, B)
 
-    B: np.ndarray
 
-    def __post_init__(self):
-        B = np.array(self.B, dtype=float)
-        if B.ndim != 2 or B.shape[0] != B.shape[1]:
-            raise parameter_error(
-                "B", "ConstantGain", "be a square (s, s) matrix", self.B
-            )
-        if not np.all(np.isfinite(B)):
-            raise parameter_error("B", "ConstantGain", "be finite", self.B)
-        object.__setattr__(self, "B", B)
-
-    def __call__(self, x) -> np.ndarray:
-        """B for each regressor: shape ``(*x.shape[:-1], s, s)``."""
-        return np.broadcast_to(self.B, (*np.shape(x)[:-1], *self.B.shape)).copy()
+def _broadcast_gain(B: np.ndarray, x) -> np.ndarray:
+    return np.broadcast_to(B, (*np.shape(x)[:-1], *B.shape)).copy()

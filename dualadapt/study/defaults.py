@@ -23,7 +23,8 @@ derives the scale-dependent settings from what a problem states:
   learns a near-linear plant at the rate of RLS;
 - **the noise**: R is the problem's noise variance, or where the problem
   states none, (1e-3 s_y)^2.
-- **the gain prior** (:attr:`~dualadapt.study.scenario.Scenario.gain_prior`):
+- **the gain prior** (``gain_prior`` of
+  :class:`~dualadapt.study.scenario.Scenario`):
   where H = 1 one normalised unit of input moves the outputs by about one
   in one sample (the choice of s_u), so the model starts from
   G~ = b_0 S_y S_u^-1, the gain of one normalised unit, which RLS-CE

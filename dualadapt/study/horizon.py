@@ -57,8 +57,18 @@ DEFAULT_WINDOW = 100
 
 
 def step_amplitude(problem: Problem) -> float:
-    """The held step a of the rule: u_max / 10, or 0.1 without a bound (small,
-    so that a nonlinear plant shows its time scales near x0)."""
+    """The held step a of the rule: u_max / 10, or 0.1 without a bound.
+
+    Small, so that a nonlinear plant shows its time scales near x0.
+
+    Parameters
+    ----------
+    problem : Problem
+
+    Returns
+    -------
+    float
+    """
     return 0.1 if problem.u_max is None else 0.1 * float(problem.u_max)
 
 

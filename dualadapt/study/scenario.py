@@ -19,7 +19,7 @@ from ..control.dual import DualIDCController
 from ..control.idc import MODES
 from ..control.predictive import check_horizon
 from ..control.probing import DEFAULT_PROBE_HORIZON, check_probe_horizon
-from ..model.nominal import ConstantGain
+from ..model.nominal import constant_gain
 from ..model.plants import paper_plant
 from ..model.scaled import SignalScales
 from ..model.signals import paper_reference
@@ -160,7 +160,7 @@ class Scenario:
         (:func:`~dualadapt.study.problem_defaults`).
     gain_prior : float
         b_0 of the model's initial input gain (ours): the controller's model
-        gets the nominal G0 = b_0 B_0 (:class:`~dualadapt.model.ConstantGain`,
+        gets the nominal G0 = b_0 B_0 (:func:`~dualadapt.model.constant_gain`,
         the networks learn the residual), where B_0 = S_y S_u^-1 is the gain
         of one normalised unit (:meth:`nominal_gain`, I without scales) and
         RLS-CE's initial gain. 0 (default, the paper): G~ starts at the
@@ -382,7 +382,7 @@ class Scenario:
             name=name,
             z0_bound=self.z0_bound,
             scales=self.scales,
-            G0=ConstantGain(self.gain_prior * self.nominal_gain())
+            G0=constant_gain(self.gain_prior * self.nominal_gain())
             if self.gain_prior
             else None,
         )
@@ -392,7 +392,7 @@ class Scenario:
 
         The gain that moves each normalised output by one per normalised
         input (I without ``scales``): RLS-CE's initial gain, and with
-        :attr:`gain_prior` b_0 the dual rows' nominal G0 = b_0 B_0.
+        ``gain_prior`` b_0 the dual rows' nominal G0 = b_0 B_0.
 
         Returns
         -------
