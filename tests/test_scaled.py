@@ -402,3 +402,41 @@ def test_the_gain_prior_is_checked_and_kept_off_where_the_horizon_is_longer():
     assert da.PAPER.gain_prior == 0.0
     sc = da.Scenario.for_problem(PROBLEMS["van-der-pol"])
     assert sc.horizon > 1 and sc.gain_prior == 0.0
+
+
+def _reversed_lag(dt):
+    """The lag acting the other way: y_{k+1} = 0.9 y_k - 0.25 u_k."""
+    return da.affine_plant(
+        lambda x: 0.9 * x, lambda x: np.full((*np.shape(x), 1), -0.25), s=1, dt=dt
+    )
+
+
+def test_the_gain_prior_takes_the_step_tests_sign_and_tracks_a_reversed_plant():
+    """b_0 is the sign of the step test's one-step gain: on the lag acting the
+    other way the defaults start the model from -B_0, and UKF-Dual tracks
+    both (rms error under 0.3 of the reference's rms, 4 trials)."""
+    reversed_lag = da.Problem(**{**LAG.__dict__, "plant": _reversed_lag})
+    sc = da.Scenario.for_problem(reversed_lag)
+    assert sc.gain_prior == -1.0
+    assert da.Scenario.for_problem(LAG).gain_prior == 1.0
+    energy = float((sc.reference()[:, :-1] ** 2).sum())
+    for problem in (LAG, reversed_lag):
+        res = da.run_study(problem, ["UKF-Dual"], trials=4, seed=3, jobs=1)
+        rms_ratio = np.sqrt(np.median(res.costs["UKF-Dual"]) / energy)
+        assert rms_ratio < 0.3, (problem.name, rms_ratio)
+
+
+def test_the_gain_prior_stays_off_where_the_step_test_shows_a_small_gain():
+    """A plant whose input u_max caps far below the reference's range: the
+    test's normalised gain is below 1/3, and B_0 would overstate it."""
+
+    def weak(dt):
+        return da.affine_plant(
+            lambda x: 0.9 * x, lambda x: np.full((*np.shape(x), 1), 0.01), s=1, dt=dt
+        )
+
+    pr = da.Problem(**{**LAG.__dict__, "plant": weak, "name": "weak"})
+    sc = da.Scenario.for_problem(pr)
+    # u_max = 10 moves y by 0.1 in one sample, a tenth of s_y = 1
+    np.testing.assert_allclose(sc.scales.u_scale, [10.0])
+    assert sc.horizon == 1 and sc.gain_prior == 0.0
