@@ -397,7 +397,7 @@ def test_the_gain_prior_starts_the_model_at_b0_times_the_normalised_unit(estimat
 def test_the_gain_prior_is_checked_and_kept_off_where_the_horizon_is_longer():
     with pytest.raises(TypeError, match="gain_prior"):
         da.Scenario(gain_prior="1")
-    with pytest.raises(TypeError, match="gain_prior"):
+    with pytest.raises(ValueError, match="gain_prior"):
         da.Scenario(gain_prior=float("nan"))
     assert da.PAPER.gain_prior == 0.0
     sc = da.Scenario.for_problem(PROBLEMS["van-der-pol"])

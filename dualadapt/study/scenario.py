@@ -218,18 +218,14 @@ class Scenario:
         object.__setattr__(
             self, "y_bound", check_output_bound(self.y_bound, "y_bound", owner)
         )
-        if (
-            isinstance(self.gain_prior, bool)
-            or not isinstance(self.gain_prior, (int, float, np.integer, np.floating))
-            or not np.isfinite(self.gain_prior)
+        if isinstance(self.gain_prior, bool) or not isinstance(
+            self.gain_prior, (int, float, np.integer, np.floating)
         ):
             raise parameter_error(
-                "gain_prior",
-                owner,
-                "be a finite real number",
-                self.gain_prior,
-                TypeError,
+                "gain_prior", owner, "be a real number", self.gain_prior, TypeError
             )
+        if not np.isfinite(self.gain_prior):
+            raise parameter_error("gain_prior", owner, "be finite", self.gain_prior)
         if self.scales is not None:
             if not isinstance(self.scales, SignalScales):
                 raise parameter_error(
