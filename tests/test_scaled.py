@@ -10,6 +10,8 @@ the unscaled one on the original plant. The defaults are checked against
 values computed by hand from the reference and a linear plant's gain.
 """
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -440,3 +442,16 @@ def test_the_gain_prior_stays_off_where_the_step_test_shows_a_small_gain():
     # u_max = 10 moves y by 0.1 in one sample, a tenth of s_y = 1
     np.testing.assert_allclose(sc.scales.u_scale, [10.0])
     assert sc.horizon == 1 and sc.gain_prior == 0.0
+
+
+def test_a_step_test_that_moves_nothing_warns():
+    """The random-gain integrator at b0 = 0: its nominal plant has no gain, so
+    the step test sees none, and the defaults say that their scale is a
+    guess (with b0 = 1 they do not)."""
+    from dualadapt.problems.astrom_helmersson import random_gain_problem
+
+    with pytest.warns(UserWarning, match=r"moved no output .* input\(s\) \[0\]"):
+        da.Scenario.for_problem(random_gain_problem(b0=0.0, P0=1.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        da.Scenario.for_problem(random_gain_problem(b0=1.0, P0=1.0))

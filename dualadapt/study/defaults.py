@@ -205,6 +205,17 @@ def _fitted(problem: Problem, dt: float) -> tuple:
         return problem_scales(problem, dt, horizon=1), 1, 0.0
     H = horizon_from_response(S, a, y_range=y_range)
     scales = _scales(problem, centre, half, S[H - 1])
+    dead = np.flatnonzero(~np.any(S != 0.0, axis=(0, 1)))  # inputs that move nothing
+    if dead.size:
+        warnings.warn(
+            f"the step test moved no output of the '{problem.name}' plant with "
+            f"input(s) {dead.tolist()} (held at +-{a:g} for {DEFAULT_WINDOW} "
+            "samples from x0), so their scale falls back to u_max and the "
+            "priors that are relative to it (P0, RLS-CE's initial gain) rest "
+            "on a gain the test did not see. Give Scenario.scales from what "
+            "you know of the gain, or use Scenario.for_problem(..., fit=False).",
+            stacklevel=4,
+        )
     return scales, H, _gain_prior(scales, S[0]) if H == 1 else 0.0
 
 
