@@ -23,10 +23,19 @@ BELLMAN = {0.0: 1.2983, 0.5: 1.2907, 1.0: 1.2576, 2.0: 1.1240, 4.0: 1.0381}
 
 
 def gain_scenario(b0=1.0, sigma2=1.0, n_steps=31, **changes):
-    """The normalised integrator: sigma^2 = 1, P0 = 1, no bound, T = 30."""
+    """The normalised integrator: sigma^2 = 1, P0 = 1, no bound, T = 30.
+
+    ``fit=False``: the gain rows build their own one-weight model and take
+    no scales (and at b0 = 0 the step test behind the scales sees no gain)."""
     problem = random_gain_problem(b0=b0, P0=1.0)
     return da.Scenario.for_problem(
-        problem, noise_var=sigma2, r=sigma2, u_max=None, n_steps=n_steps, **changes
+        problem,
+        fit=False,
+        noise_var=sigma2,
+        r=sigma2,
+        u_max=None,
+        n_steps=n_steps,
+        **changes,
     )
 
 
