@@ -27,3 +27,34 @@ def full_size():
         return full if FULL else reduced
 
     return pick
+
+
+@pytest.fixture
+def run_cli(capsys, monkeypatch):
+    """``run_cli(args, cwd=None)``: ``dualadapt ARGS`` in this process.
+
+    For the error paths, whose point is the exit code and the one-line
+    message: a subprocess would spend some 3 s importing python-control
+    for each. Returns a ``subprocess.CompletedProcess`` (returncode, stdout,
+    stderr). The environment the console script sets is restored after.
+    """
+    import subprocess
+
+    from dualadapt import cli
+
+    def run(args, cwd=None):
+        monkeypatch.setenv("MPLBACKEND", "Agg")
+        monkeypatch.setenv(
+            "OPENBLAS_NUM_THREADS", os.environ.get("OPENBLAS_NUM_THREADS", "1")
+        )
+        if cwd is not None:
+            monkeypatch.chdir(cwd)
+        capsys.readouterr()  # what came before
+        try:
+            code = cli.main(list(args))
+        except SystemExit as stop:  # argparse's usage errors
+            code = stop.code
+        out = capsys.readouterr()
+        return subprocess.CompletedProcess(args, code, out.out, out.err)
+
+    return run

@@ -86,14 +86,8 @@ def test_every_option_shows_its_default():
         (["figure2", "--out", "f2.xyz"], "argument --out: cannot write a '.xyz' image"),
     ],
 )
-def test_bad_arguments_exit_2_with_one_line(args, message, tmp_path):
-    res = subprocess.run(
-        [sys.executable, "-m", "dualadapt", *args],
-        capture_output=True,
-        text=True,
-        env=ENV,
-        cwd=tmp_path,
-    )
+def test_bad_arguments_exit_2_with_one_line(args, message, tmp_path, run_cli):
+    res = run_cli(args, cwd=tmp_path)
     assert res.returncode == 2 and message in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
     assert not list(tmp_path.iterdir())  # nothing was computed or written
@@ -211,14 +205,8 @@ def test_help_never_breaks_a_name_at_its_hyphen(command):
             assert name in words, name
 
 
-def test_an_unknown_controller_gets_a_did_you_mean(tmp_path):
-    res = subprocess.run(
-        [sys.executable, "-m", "dualadapt", "table1", "--controllers", "ukf-dual"],
-        capture_output=True,
-        text=True,
-        env=ENV,
-        cwd=tmp_path,
-    )
+def test_an_unknown_controller_gets_a_did_you_mean(tmp_path, run_cli):
+    res = run_cli(["table1", "--controllers", "ukf-dual"], cwd=tmp_path)
     assert res.returncode == 2 and "unknown controller 'ukf-dual'" in res.stderr
     assert res.stderr.strip().endswith("Did you mean 'UKF-Dual'?")
     assert len(res.stderr.strip().splitlines()) == 1

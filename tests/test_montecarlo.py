@@ -1,5 +1,4 @@
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -224,13 +223,8 @@ def test_cli_writes_the_five_files_and_seven_rows(tmp_path, capsys):
         (["--out", "/proc/nope/t1"], "argument --out: cannot write to /proc/nope/t1"),
     ],
 )
-def test_cli_bad_arguments_exit_2_with_one_line(args, message):
-    res = subprocess.run(
-        _cli(*args),
-        capture_output=True,
-        text=True,
-        env={**os.environ, "MPLBACKEND": "Agg"},
-    )
+def test_cli_bad_arguments_exit_2_with_one_line(args, message, run_cli):
+    res = run_cli(["table1", *args])
     assert res.returncode == 2
     assert message in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr

@@ -379,14 +379,8 @@ def test_a_users_runaway_is_shown_diverged_by_the_study_command(tmp_path):
         (["study", "missing.py"], "no such file 'missing.py'"),
     ],
 )
-def test_study_errors_exit_2_with_one_line(args, message, tmp_path):
-    res = subprocess.run(
-        [sys.executable, "-m", "dualadapt", *args],
-        capture_output=True,
-        text=True,
-        env=ENV,
-        cwd=tmp_path,
-    )
+def test_study_errors_exit_2_with_one_line(args, message, tmp_path, run_cli):
+    res = run_cli(args, cwd=tmp_path)
     assert res.returncode == 2 and message in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
 
@@ -552,15 +546,11 @@ S = 1
         ('study = problem()\ncontrollers = "UKF-Dual"', "must be a list of names"),
     ],
 )
-def test_a_bad_study_file_is_one_line_and_writes_nothing(body, message, tmp_path):
+def test_a_bad_study_file_is_one_line_and_writes_nothing(
+    body, message, tmp_path, run_cli
+):
     (tmp_path / "my_file.py").write_text(STUDY_FILE + body + "\n")
-    res = subprocess.run(
-        [sys.executable, "-m", "dualadapt", "study", "my_file.py", "--trials", "2"],
-        capture_output=True,
-        text=True,
-        env=ENV,
-        cwd=tmp_path,
-    )
+    res = run_cli(["study", "my_file.py", "--trials", "2"], cwd=tmp_path)
     assert res.returncode == 2 and message in res.stderr, res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "results").exists()  # no partial results/NAME/chunks
@@ -593,7 +583,7 @@ def test_a_study_file_writes_to_the_problems_name_and_titles_its_plot(
     assert titles == ["Accumulated cost C per trial: problem 'mine'"]
 
 
-def test_names_get_a_did_you_mean():
+def test_names_get_a_did_you_mean(run_cli):
     with pytest.raises(
         ValueError, match=r"Got 'ukf-dual' instead. Did you mean 'UKF-Dual'\?"
     ):
@@ -605,11 +595,6 @@ def test_names_get_a_did_you_mean():
     with pytest.raises(ValueError) as info:
         da.problems.get_problem("zzz")
     assert "Did you mean" not in str(info.value)  # nothing near: no guess
-    res = subprocess.run(
-        [sys.executable, "-m", "dualadapt", "study", "Paper", "--trials", "1"],
-        capture_output=True,
-        text=True,
-        env=ENV,
-    )
+    res = run_cli(["study", "Paper", "--trials", "1"])
     assert res.returncode == 2 and "Did you mean 'paper'?" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
