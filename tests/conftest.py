@@ -44,6 +44,8 @@ def run_cli(capsys, monkeypatch):
 
     def run(args, cwd=None):
         monkeypatch.setenv("MPLBACKEND", "Agg")
+        # argparse's width: a subprocess on a pipe gets 80 columns
+        monkeypatch.setenv("COLUMNS", os.environ.get("COLUMNS", "80"))
         monkeypatch.setenv(
             "OPENBLAS_NUM_THREADS", os.environ.get("OPENBLAS_NUM_THREADS", "1")
         )

@@ -63,17 +63,18 @@ def test_version_and_help():
     assert res.returncode == 0 and "table1" in res.stdout and "figure2" in res.stdout
 
 
-def test_bare_command_prints_its_usage():
-    res = run()
+def test_bare_command_prints_its_usage(run_cli):
+    res = run_cli([])
     assert res.returncode == 2
     assert res.stdout.startswith("usage: dualadapt") and "table1" in res.stdout
 
 
-def test_every_option_shows_its_default():
-    out = run("table1", "--help").stdout
+def test_every_option_shows_its_default(run_cli):
+    out = run_cli(["table1", "--help"]).stdout
     for default in ["(default: 500)", "(default: 0)", "(default: results/table1)"]:
         assert default in " ".join(out.split()), default
-    assert "(default: fig2.png)" in " ".join(run("figure2", "--help").stdout.split())
+    figure2 = run_cli(["figure2", "--help"]).stdout
+    assert "(default: fig2.png)" in " ".join(figure2.split())
 
 
 @pytest.mark.parametrize(
@@ -189,14 +190,10 @@ def test_table1_numbers_are_pinned(tmp_path):
 
 
 @pytest.mark.parametrize("command", [[], ["table1"], ["study"], ["figure2"]])
-def test_help_never_breaks_a_name_at_its_hyphen(command):
+def test_help_never_breaks_a_name_at_its_hyphen(command, run_cli, monkeypatch):
     """Narrow help wraps between words only: "NN-GD-CE" stays one word."""
-    res = subprocess.run(
-        [sys.executable, "-m", "dualadapt", *command, "--help"],
-        capture_output=True,
-        text=True,
-        env={**ENV, "COLUMNS": "50"},
-    )
+    monkeypatch.setenv("COLUMNS", "50")
+    res = run_cli([*command, "--help"])
     assert res.returncode == 0
     words = [w.strip(",.()") for w in res.stdout.split()]
     assert not [w for w in words if w.endswith("-")], res.stdout
