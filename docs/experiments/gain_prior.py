@@ -23,18 +23,23 @@ import numpy as np
 import dualadapt as da
 from dualadapt.problems import PROBLEMS
 from dualadapt.study import held_step_response
+from dualadapt.study.defaults import normalised_gain_diagonal
 
 sys.path.insert(0, os.path.dirname(__file__))
 
 SKIP = ("paper", "quadruple-tank-non-min-phase")  # the preset; H = 45 (costly)
 
 
+def median(result, row) -> float:
+    """The row's median cost, diverged trials counting as inf."""
+    return float(np.median(np.where(result.diverged[row], np.inf, result.costs[row])))
+
+
 def test_diagonal(scenario) -> str:
     """diag(S_y^-1 S_1 S_u): the step test's normalised one-step gain, the
     number the defaults' rule reads (dualadapt.study.defaults)."""
     S_1 = held_step_response(scenario.problem, scenario.dt, n_samples=1)[0]
-    sc = scenario.scales
-    d = np.diag(S_1) * sc.u_scale / sc.y_scale
+    d = normalised_gain_diagonal(scenario.scales, S_1)
     return ", ".join(f"{v:.2f}" for v in d)
 
 
@@ -71,9 +76,8 @@ def main(argv=None) -> None:
                 chunk=max(1, args.trials // args.jobs),
             )
             for r in rows:
-                cost = np.where(res.diverged[r], np.inf, res.costs[r])
-                cells[r].append(f"{np.median(cost):.3g}")
-        rls = np.median(np.where(res.diverged["RLS-CE"], np.inf, res.costs["RLS-CE"]))
+                cells[r].append(f"{median(res, r):.3g}")
+        rls = median(res, "RLS-CE")
         line = " | ".join(" -> ".join(cells[r]) for r in rows)
         print(
             f"| `{problem.name}` | {base.horizon} | {test_diagonal(base)} | "

@@ -63,6 +63,7 @@ from .problem import Problem
 
 __all__ = [
     "FITTED_APPROXIMATOR",
+    "normalised_gain_diagonal",
     "predictive_regressor",
     "problem_defaults",
     "problem_horizon",
@@ -219,11 +220,30 @@ def _fitted(problem: Problem, dt: float) -> tuple:
     return scales, H, _gain_prior(scales, S[0]) if H == 1 else 0.0
 
 
+def normalised_gain_diagonal(scales: SignalScales, S_1: np.ndarray) -> np.ndarray:
+    """diag(S_y^-1 S_1 S_u): the step test's one-step gain in normalised units.
+
+    The number the gain prior's rule reads (``GAIN_PRIOR_MATCH``).
+
+    Parameters
+    ----------
+    scales : SignalScales
+    S_1 : ndarray, shape (s, s)
+        The held-step response after one sample
+        (:func:`~dualadapt.study.held_step_response`).
+
+    Returns
+    -------
+    ndarray, shape (s,)
+    """
+    return np.diag(S_1) * scales.u_scale / scales.y_scale
+
+
 def _gain_prior(scales: SignalScales, S_1: np.ndarray) -> float:
     """b_0 = +-1 where the normalised one-step gain's diagonal has one sign
     and at least GAIN_PRIOR_MATCH in size on every channel (so that
     b_0 S_y S_u^-1 is the step test's gain to a factor of three), else 0."""
-    d = np.diag(S_1) * scales.u_scale / scales.y_scale
+    d = normalised_gain_diagonal(scales, S_1)
     for sign in (1.0, -1.0):
         if np.all(sign * d >= GAIN_PRIOR_MATCH):
             return sign
