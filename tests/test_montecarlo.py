@@ -93,6 +93,19 @@ def test_paired_comparison_leaves_out_trials_flagged_diverged():
     assert mc.paired_comparison(a, b)["n"] == 39
 
 
+def test_a_result_scores_a_diverged_trial_as_inf_and_leaves_its_costs():
+    finite = np.array([3.0, 1.0, 8e8, 2.0])  # trial 2 ran away with a finite cost
+    flags = np.array([False, False, True, False])
+    result = mc.StudyResult({"A": finite.copy()}, {"A": flags}, [], [], {})
+    np.testing.assert_array_equal(result.diverged_as_inf("A"), [3.0, 1.0, np.inf, 2.0])
+    assert result.median_diverged_as_inf("A") == 2.5  # of 1, 2, 3, inf
+    np.testing.assert_array_equal(result.costs["A"], finite)
+    flags[[0, 3]] = True  # three of four diverged: the median is inf
+    assert result.median_diverged_as_inf("A") == np.inf
+    with pytest.raises(ValueError, match="controller"):
+        result.diverged_as_inf("B")
+
+
 def _faulty_noise(bad_trial, where):
     real = mc.trial_noise
 

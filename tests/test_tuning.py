@@ -254,6 +254,44 @@ def test_the_search_spaces():
         assert t.low <= value <= t.high or (t.zero and value == 0)
 
 
+def test_a_row_that_looks_ahead_tunes_its_horizon_from_one_to_its_default():
+    lookahead = INTEGRATOR.with_(horizon=3)
+    ukf = tuning.search_space("UKF-Dual", lookahead)
+    assert ukf[:-1] == tuning.SEARCH_SPACES["UKF-Dual"]
+    horizon = ukf[-1]
+    assert (horizon.name, horizon.low, horizon.high) == ("horizon", 1, 3)
+    assert horizon.integer and horizon.target == "scenario"
+    # one-step rows, and every row where the scenario looks one step ahead
+    assert tuning.search_space("RLS-CE", lookahead) == tuning.SEARCH_SPACES["RLS-CE"]
+    assert (
+        tuning.search_space("UKF-Dual", INTEGRATOR) == tuning.SEARCH_SPACES["UKF-Dual"]
+    )
+    # a predictive row without a scenario horizon: the problem's
+    vdp = da.Scenario.for_problem(PROBLEMS["van-der-pol"], fit=False)
+    expected = da.study.problem_horizon(vdp.problem, vdp.dt)
+    assert expected > 1
+    assert tuning.search_space("EKF-Predictive", vdp)[-1].high == expected
+    assert [t.name for t in tuning.search_space("EKF-Dual", vdp)][-1] != "horizon"
+
+
+def test_tune_draws_the_horizon_and_runs_each_setting_as_run_study_does():
+    res = da.tune(INTEGRATOR.with_(horizon=3), ["EKF-Dual"], budget=4, trials=2, jobs=1)
+    history = res.history["EKF-Dual"]
+    assert history[0]["setting"] == UNTUNED  # the default: H = 3
+    drawn = [h["setting"]["scenario"]["horizon"] for h in history[1:]]
+    assert all(isinstance(h, int) and 1 <= h <= 3 for h in drawn)
+    last = history[-1]
+    plain = da.run_study(
+        INTEGRATOR.with_(horizon=3),
+        ["EKF-Dual"],
+        2,
+        da.study.TUNING_SEED,
+        settings={"EKF-Dual": last["setting"]},
+        chunk=res.config["chunk"]["EKF-Dual"],
+    )
+    assert last["median"] == _median(plain, "EKF-Dual")
+
+
 def test_the_training_seed_is_none_of_the_reported_or_earlier_ones():
     assert da.study.TUNING_SEED not in (0, 1, 1000)
     first = [montecarlo.trial_seed(s, 0).generate_state(4) for s in (0, 1, 1000)]

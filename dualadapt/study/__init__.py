@@ -63,6 +63,7 @@ from .tuning import (
     TuningResult,
     check_settings,
     read_settings,
+    search_space,
     tune,
     write_settings,
 )
@@ -109,6 +110,7 @@ __all__ = [
     "run_table1",
     "run_unit",
     "scenario_inputs",
+    "search_space",
     "simulate",
     "summarise",
     "tracking_cost",

@@ -255,6 +255,40 @@ class StudyResult:
         "diverged",
     )
 
+    def diverged_as_inf(self, controller: str) -> np.ndarray:
+        """Costs of one row with every diverged trial counting as inf.
+
+        A runaway keeps its real, finite cost in :attr:`costs`; ranking
+        settings or rows by that cost would reward a run that diverged
+        early. This is the score :func:`~dualadapt.tune` takes the median
+        of.
+
+        Parameters
+        ----------
+        controller : str
+            A row of this result.
+
+        Returns
+        -------
+        ndarray, shape (trials,)
+        """
+        check_choice(controller, self.costs, "controller", "diverged_as_inf")
+        return np.where(self.diverged[controller], np.inf, self.costs[controller])
+
+    def median_diverged_as_inf(self, controller: str) -> float:
+        """Median of :meth:`diverged_as_inf`: inf where half the trials or
+        more diverged.
+
+        Parameters
+        ----------
+        controller : str
+
+        Returns
+        -------
+        float
+        """
+        return float(np.median(self.diverged_as_inf(controller)))
+
     def table(self) -> dict:
         """The summary as columns of numpy arrays (no pandas needed).
 

@@ -58,6 +58,7 @@ from ..control.baselines.rls_ce import RLS_PRESET
 from . import registry
 from .checkpoints import ResumeMismatch, _differences
 from .datafiles import atomic_write
+from .defaults import problem_horizon
 from .executors import check_scheduler, default_jobs
 from .problem import Problem
 from .scenario import Scenario
@@ -71,6 +72,7 @@ __all__ = [
     "TuningResult",
     "check_settings",
     "read_settings",
+    "search_space",
     "tune",
     "write_settings",
 ]
@@ -300,11 +302,62 @@ def _default_space(name: str) -> tuple[Tunable, ...]:
 
 #: Row name -> its search space, a tuple of :class:`~dualadapt.study.Tunable`,
 #: for every row the package registers; empty for the rows with nothing to
-#: tune (Known-model, the Gain- rows). ``tune(..., space=...)`` replaces a
-#: row's.
+#: tune (Known-model, the Gain- rows). On a scenario whose dual rows look
+#: H > 1 samples ahead, :func:`search_space` adds their horizon.
+#: ``tune(..., space=...)`` replaces a row's.
 SEARCH_SPACES = MappingProxyType(
     {name: _default_space(name) for name in registry.controller_names()}
 )
+
+
+def _row_horizon(row: str, scenario: Scenario) -> int:
+    """The horizon row ``row`` looks ahead on ``scenario`` (1: one step)."""
+    if not row.startswith(("UKF-", "EKF-", "SRUKF-")):
+        return 1
+    if scenario.horizon is not None:
+        return scenario.horizon
+    if row.endswith("-Predictive"):
+        return problem_horizon(scenario.problem, scenario.dt)
+    return 1
+
+
+def search_space(row: str, scenario: Scenario) -> tuple[Tunable, ...]:
+    """Row ``row``'s search space on ``scenario``.
+
+    Its :data:`SEARCH_SPACES` entry; for a dual or IDC row whose law looks
+    H > 1 samples ahead on ``scenario`` (the scenario's ``horizon``, or a
+    predictive row's horizon from the problem), also that horizon, an
+    integer in 1 .. H drawn log-uniformly. The default H is the first
+    evaluation, as every default is; H = 1 is the one-step law on the same
+    model and regressor.
+
+    Parameters
+    ----------
+    row : str
+        A registered row name.
+    scenario : Scenario
+
+    Returns
+    -------
+    tuple of Tunable
+
+    Examples
+    --------
+    >>> import dualadapt as da
+    >>> from dualadapt.study import search_space
+    >>> from dualadapt.problems import PROBLEMS
+    >>> tank = da.Scenario.for_problem(PROBLEMS["quadruple-tank-non-min-phase"])
+    >>> search_space("UKF-Dual", tank)[-1]
+    Tunable(name='horizon', low=1, high=45, log=True, integer=True, zero=False, \
+target='scenario', default=None)
+    >>> [t.name for t in search_space("UKF-Dual", da.PAPER)][-1]
+    'gain_prior'
+    """
+    space = SEARCH_SPACES.get(row, ())
+    horizon = _row_horizon(row, scenario)
+    if horizon > 1:
+        space = (*space, Tunable("horizon", 1, horizon, log=True, integer=True))
+    return tuple(space)
 
 
 # -- the settings format -----------------------------------------------------
@@ -622,8 +675,8 @@ def _journal_path(out: Path, row: str) -> Path:
     return out / "journals" / (re.sub(r"[^A-Za-z0-9._-]", "_", row) + ".journal")
 
 
-def _check_space(space, controllers, owner) -> dict:
-    spaces = {row: tuple(SEARCH_SPACES.get(row, ())) for row in controllers}
+def _check_space(space, controllers, owner, scenario) -> dict:
+    spaces = {row: search_space(row, scenario) for row in controllers}
     if space is None:
         return spaces
     if not isinstance(space, Mapping):
@@ -655,8 +708,7 @@ def _check_space(space, controllers, owner) -> dict:
 
 def _training_median(result, row) -> float:
     """The objective: the median cost, a diverged trial counting as inf."""
-    cost = np.where(result.diverged[row], np.inf, result.costs[row])
-    return float(np.median(cost))
+    return result.median_diverged_as_inf(row)
 
 
 def _sampler_seed(seed: int, row: str, evaluation: int) -> int:
@@ -751,7 +803,9 @@ def tune(
         Called as ``progress(done, total)`` in evaluations.
     space : mapping, optional
         Row -> sequence of :class:`~dualadapt.study.Tunable`, in place of the row's
-        :data:`~dualadapt.study.SEARCH_SPACES` entry.
+        :func:`~dualadapt.study.search_space` on the scenario (its
+        :data:`~dualadapt.study.SEARCH_SPACES` entry, and the horizon where
+        the row looks more than one step ahead).
 
     Returns
     -------
@@ -937,7 +991,7 @@ def _check_tune(study, controllers, space, out):
         check_choice(name, known, "controllers", owner, f"be among {list(known)}")
     if len(set(controllers)) != len(controllers):
         raise parameter_error("controllers", owner, "name each row once", controllers)
-    spaces = _check_space(space, controllers, owner)
+    spaces = _check_space(space, controllers, owner, scenario)
     empty = [row for row in controllers if not spaces[row]]
     if empty:
         raise parameter_error(
