@@ -192,8 +192,7 @@ def main(argv=None) -> None:
         energy = float((scenario.reference()[:, :-1] ** 2).sum())
         cells, medians = [], {}
         for r in rows:
-            cost = np.where(result.diverged[r], np.inf, result.costs[r])
-            medians[r] = float(np.median(cost))
+            medians[r] = result.median_diverged_as_inf(r)
             n_div = int(np.sum(result.diverged[r]))
             cell = f"{np.sqrt(medians[r] / energy):.3f}"
             cells.append(cell + (f" ({n_div} div.)" if n_div else ""))

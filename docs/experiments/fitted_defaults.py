@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 import dualadapt as da
 from dualadapt.problems import PROBLEMS
 
@@ -49,8 +47,7 @@ def main(argv=None) -> None:
                 chunk=max(1, args.trials // args.jobs),
             )
             for r in rows:
-                cost = np.where(res.diverged[r], np.inf, res.costs[r])
-                cells[r].append(f"{np.median(cost):.3g}")
+                cells[r].append(f"{res.median_diverged_as_inf(r):.3g}")
         H = da.Scenario.for_problem(PROBLEMS[name]).horizon
         line = " | ".join(" -> ".join(cells[r]) for r in rows)
         print(f"| `{name}` | {H} | {line} |", flush=True)

@@ -18,8 +18,6 @@ import argparse
 import os
 import sys
 
-import numpy as np
-
 import dualadapt as da
 from dualadapt.problems import PROBLEMS
 from dualadapt.study import held_step_response
@@ -32,7 +30,7 @@ SKIP = ("paper", "quadruple-tank-non-min-phase")  # the preset; H = 45 (costly)
 
 def median(result, row) -> float:
     """The row's median cost, diverged trials counting as inf."""
-    return float(np.median(np.where(result.diverged[row], np.inf, result.costs[row])))
+    return result.median_diverged_as_inf(row)
 
 
 def test_diagonal(scenario) -> str:

@@ -70,9 +70,8 @@ def main(argv=None) -> None:
         energy = float(np.sum(sc.reference()[:, :-1] ** 2))
         cells = []
         for r in ROWS:
-            cost = np.where(res.diverged[r], np.inf, res.costs[r])
             n_div = int(res.diverged[r].sum())
-            cell = f"{np.sqrt(np.median(cost) / energy):.3f}"
+            cell = f"{np.sqrt(res.median_diverged_as_inf(r) / energy):.3f}"
             cells.append(cell + (f" ({n_div} div.)" if n_div else ""))
         print(f"| {dt:g} | {sc.horizon} | " + " | ".join(cells) + " |", flush=True)
 

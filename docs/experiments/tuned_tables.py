@@ -19,8 +19,6 @@ import argparse
 import time
 from pathlib import Path
 
-import numpy as np
-
 import dualadapt as da
 from dualadapt.problems import PROBLEMS
 from dualadapt.study import TUNING_SEED, paired_comparison
@@ -90,7 +88,7 @@ def main(argv=None) -> None:
         )
 
         def median(res, r):
-            return float(np.median(np.where(res.diverged[r], np.inf, res.costs[r])))
+            return res.median_diverged_as_inf(r)
 
         print(
             f"\n### `{name}`: tuned on {args.budget} x {args.train_trials} "

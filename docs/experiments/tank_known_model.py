@@ -1,0 +1,158 @@
+"""What a known model allows on the non-minimum-phase tank: a bound.
+
+The predictive law's family (docs/reproduction.md, "The predictive law"):
+u_k minimises sum_{j=1}^{H} ||y_d,k+1 - y_hat_{k+j}||^2 + q2 ||u||^2 +
+q_delta ||u - u_{k-1}||^2 with the input held over the horizon and the
+reference held at y_d,k+1 (the policy sees no later reference), bounded by
+u_max. Here the model is not learnt: the prediction is the plant's exact
+sampled linearisation at the operating point (``ct.linearize``, ``ct.c2d``
+with a zero-order hold), started from the plant's true state (all four
+levels, which the package's controllers never see). So each number is a
+lower bound on what the law of that family reaches after learning, on the
+nonlinear plant with the study's noise (trials 0 .. T-1 of seed 0, the
+held-out trials of docs/benchmarks.md). For comparison: the same with H
+free moves (the input not held), and the infinite-horizon LQ regulator
+(``scipy.linalg.solve_discrete_are``) to the steady state of the held
+reference.
+
+    python docs/experiments/tank_known_model.py [--trials 20]
+
+Prints the median cost C over the trials for each setting and, per law and
+horizon, the best; u = 0 for reference. Takes a few minutes on one core.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import control as ct
+import numpy as np
+import scipy.linalg as sl
+
+import dualadapt as da
+from dualadapt.problems import PROBLEMS
+from dualadapt.problems.johansson import quadruple_tank
+from dualadapt.study.montecarlo import trial_seed
+from dualadapt.study.simulate import trial_noise, trial_streams
+
+PROBLEM = "quadruple-tank-non-min-phase"
+HORIZONS = (1, 2, 3, 5, 10, 20, 45)
+#: q2 per sample of the horizon: the law's q2 is this times H, so that the
+#: input penalty keeps its weight against the H tracking terms
+Q2_PER_STEP = (0.001, 0.003, 0.01, 0.03, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
+
+
+def linear_model(problem, x_op):
+    """The sampled linearisation (A, B, C) at the operating point."""
+    continuous = quadruple_tank(dict(problem.params)["phase"])
+    lin = ct.linearize(continuous, x_op, np.zeros(problem.s))
+    d = ct.c2d(ct.ss(lin.A, lin.B, lin.C, lin.D), problem.dt, method="zoh")
+    return d.A, d.B, d.C
+
+
+def prediction(A, B, C, H, moves):
+    """Phi, Gamma of y_{k+1..k+H} = Phi dx_k + Gamma U, U the first
+    ``moves`` inputs (the last one held to the horizon's end)."""
+    m = B.shape[1]
+    Phi = np.vstack([C @ np.linalg.matrix_power(A, j) for j in range(1, H + 1)])
+    Gamma = np.zeros((C.shape[0] * H, m * moves))
+    s = C.shape[0]
+    for j in range(1, H + 1):
+        for i in range(j):
+            block = min(i, moves - 1)
+            Gamma[s * (j - 1) : s * j, m * block : m * (block + 1)] += (
+                C @ np.linalg.matrix_power(A, j - 1 - i) @ B
+            )
+    return Phi, Gamma
+
+
+def horizon_law(A, B, C, H, moves, q2, q_delta):
+    """u_k(dx_k, y_d, u_{k-1}) of the horizon law, a closure."""
+    m = B.shape[1]
+    Phi, Gamma = prediction(A, B, C, H, moves)
+    D = np.eye(m * moves) - np.eye(m * moves, k=-m)  # the moves' differences
+    E = np.zeros((m * moves, m))
+    E[:m] = np.eye(m)
+    hessian = Gamma.T @ Gamma + q2 * np.eye(m * moves) + q_delta * D.T @ D
+    solve = sl.cho_factor(hessian)
+
+    def law(dx, y_d, u_prev):
+        target = np.tile(y_d, H)[None] - dx @ Phi.T
+        g = target @ Gamma + q_delta * u_prev @ E.T @ D
+        return sl.cho_solve(solve, g.T).T[:, :m]
+
+    return law
+
+
+def lq_law(A, B, C, q2):
+    """The infinite-horizon LQ regulator to the held reference's steady state."""
+    n, m = B.shape
+    P = sl.solve_discrete_are(A, B, C.T @ C, q2 * np.eye(m))
+    K = np.linalg.solve(q2 * np.eye(m) + B.T @ P @ B, B.T @ P @ A)
+    steady = np.block([[A - np.eye(n), B], [C, np.zeros((C.shape[0], m))]])
+
+    def law(dx, y_d, u_prev):
+        xu = np.linalg.solve(steady, np.concatenate([np.zeros(n), y_d]))
+        return xu[n:] - (dx - xu[:n]) @ K.T
+
+    return law
+
+
+def run(problem, law, noise, x_op, y_d, u_max):
+    """Median cost C of ``law`` over the trials, as run_closed_loop counts it:
+    y_k = (h1, h2)_k - (h1, h2)* + e_k, C = sum_k ||y_d,k - y_k||^2."""
+    plant = problem.make_plant(problem.dt)
+    B, (s, T) = noise.shape[0], noise.shape[1:]
+    x = np.tile(x_op, (B, 1))
+    u = np.zeros((B, s))
+    cost = np.zeros(B)
+    for k in range(T):
+        y = x[:, :s] - x_op[:s] + (noise[:, :, k - 1] if k else 0.0)
+        cost += np.sum((y_d[:, k] - y) ** 2, axis=1)
+        u = np.clip(law(x - x_op, y_d[:, k + 1], u), -u_max, u_max)
+        x = plant.step_batch(k * problem.dt, x, u)
+    return float(np.median(cost))
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=20)
+    args = parser.parse_args(argv)
+    problem = PROBLEMS[PROBLEM]
+    scenario = da.Scenario.for_problem(problem)
+    x_op = np.asarray(problem.x0, dtype=float)
+    A, B, C = linear_model(problem, x_op)
+    sizes = (problem.s, problem.n_steps, problem.noise_var)
+    noise = np.array(
+        [
+            trial_noise(trial_streams(trial_seed(0, t))[0], *sizes)
+            for t in range(args.trials)
+        ]
+    )
+    y_d = scenario.reference()
+    u_max = scenario.u_max
+
+    def cost(law):
+        return run(problem, law, noise, x_op, y_d, u_max)
+
+    nothing = cost(lambda dx, yd, u: np.zeros_like(u))
+    print(f"u = 0: median C = {nothing:.1f} (half: {nothing / 2:.1f})\n")
+    print("| law | H | best median C | q2 / H there |")
+    print("|---|---|---|---|")
+    for label, moves_of in (("held input", lambda H: 1), ("H free moves", None)):
+        for H in HORIZONS:
+            if moves_of is None and H < 5:
+                continue
+            moves = H if moves_of is None else moves_of(H)
+            costs = {
+                q: cost(horizon_law(A, B, C, H, moves, q * H, 0.0)) for q in Q2_PER_STEP
+            }
+            best = min(costs, key=costs.get)
+            print(f"| {label} | {H} | {costs[best]:.1f} | {best:g} |", flush=True)
+    lq = {q: cost(lq_law(A, B, C, q)) for q in (0.01, 0.1, 1.0, 10.0, 100.0, 1e3, 1e4)}
+    best = min(lq, key=lq.get)
+    print(f"| infinite-horizon LQ | inf | {lq[best]:.1f} | q2 = {best:g} |")
+
+
+if __name__ == "__main__":
+    main()
