@@ -268,10 +268,21 @@ def test_a_row_that_looks_ahead_tunes_its_horizon_from_one_to_its_default():
     )
     # a predictive row without a scenario horizon: the problem's
     vdp = da.Scenario.for_problem(PROBLEMS["van-der-pol"], fit=False)
-    expected = da.study.problem_horizon(vdp.problem, vdp.dt)
-    assert expected > 1
-    assert tuning.search_space("EKF-Predictive", vdp)[-1].high == expected
+    assert da.study.problem_horizon(vdp.problem, vdp.dt) == 2
     assert [t.name for t in tuning.search_space("EKF-Dual", vdp)][-1] != "horizon"
+    # at H = 2 the probing law is the one at H = 1: nothing to tune
+    assert (
+        tuning.search_space("EKF-Predictive", vdp)
+        == tuning.SEARCH_SPACES["EKF-Predictive"]
+    )
+    assert (
+        tuning.search_space("UKF-Probing", INTEGRATOR.with_(horizon=2))
+        == (tuning.SEARCH_SPACES["UKF-Probing"])
+    )
+    assert tuning.search_space("UKF-Probing", lookahead)[-1].high == 3
+    pplus = da.Scenario.for_problem(PROBLEMS["quadruple-tank-non-min-phase"], fit=False)
+    high = tuning.search_space("EKF-Predictive", pplus)[-1].high
+    assert high == da.study.problem_horizon(pplus.problem, pplus.dt) > 2
 
 
 def test_tune_draws_the_horizon_and_runs_each_setting_as_run_study_does():

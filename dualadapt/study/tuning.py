@@ -329,7 +329,11 @@ def search_space(row: str, scenario: Scenario) -> tuple[Tunable, ...]:
     predictive row's horizon from the problem), also that horizon, an
     integer in 1 .. H drawn log-uniformly. The default H is the first
     evaluation, as every default is; H = 1 is the one-step law on the same
-    model and regressor.
+    model and regressor. The probing and predictive rows get it only where
+    H > 2: their probing law looks two samples ahead at H = 1 and 2 alike
+    and composes with the horizon only above 2
+    (:mod:`dualadapt.control.probing`), so at H = 2 the horizon would be a
+    dimension that changes nothing.
 
     Parameters
     ----------
@@ -355,7 +359,9 @@ target='scenario', default=None)
     """
     space = SEARCH_SPACES.get(row, ())
     horizon = _row_horizon(row, scenario)
-    if horizon > 1:
+    # the probing law looks two samples ahead already: H = 1 and 2 are one law
+    shortest = 3 if row.endswith(("-Probing", "-Predictive")) else 2
+    if horizon >= shortest:
         space = (*space, Tunable("horizon", 1, horizon, log=True, integer=True))
     return tuple(space)
 
