@@ -1,24 +1,32 @@
-"""What a known model allows on the non-minimum-phase tank: a bound.
+"""What a known model allows on the non-minimum-phase tank.
 
 The predictive law's family (docs/reproduction.md, "The predictive law"):
-u_k minimises sum_{j=1}^{H} ||y_d,k+1 - y_hat_{k+j}||^2 + q2 ||u||^2 +
-q_delta ||u - u_{k-1}||^2 with the input held over the horizon and the
-reference held at y_d,k+1 (the policy sees no later reference), bounded by
-u_max. Here the model is not learnt: the prediction is the plant's exact
-sampled linearisation at the operating point (``ct.linearize``, ``ct.c2d``
-with a zero-order hold), started from the plant's true state (all four
-levels, which the package's controllers never see). So each number is a
-lower bound on what the law of that family reaches after learning, on the
-nonlinear plant with the study's noise (trials 0 .. T-1 of seed 0, the
-held-out trials of docs/benchmarks.md). For comparison: the same with H
-free moves (the input not held), and the infinite-horizon LQ regulator
-(``scipy.linalg.solve_discrete_are``) to the steady state of the held
-reference.
+u_k minimises sum_{j=1}^{H} ||y_d,k+1 - y_hat_{k+j}||^2_Q1 + u' Q2 u with
+the input held over the horizon and the reference held at y_d,k+1 (the
+policy sees no later reference), bounded by u_max. Q1 and Q2 are the
+scenario's (``Scenario.cost_weights``, relative to the fitted scales), so
+q2 here is the q2 that the rows take and the tuner draws.
 
-    python docs/experiments/tank_known_model.py [--trials 20]
+Here the model is not learnt. The prediction is the plant's exact sampled
+linearisation at the operating point (``ct.linearize``, ``ct.c2d`` with a
+zero-order hold), started from the plant's true state: all four levels,
+of which the package's controllers see two. It runs on the nonlinear
+plant with the study's noise (trials 0 .. T-1 of seed 0, the held-out
+trials of docs/benchmarks.md). So each number is what the law reaches
+with nothing left to learn; a learning row pays its transient on top. It
+is not a strict bound: the law with the true model is not the best
+controller for this reference, and a wrong model can by chance do better.
 
-Prints the median cost C over the trials for each setting and, per law and
-horizon, the best; u = 0 for reference. Takes a few minutes on one core.
+For comparison: the same with H free moves, each penalised by Q2 (the
+input not held), and the infinite-horizon LQ regulator
+(``scipy.linalg.solve_discrete_are``) to the held reference's steady state.
+
+    python docs/experiments/tank_known_model.py [--trials 20] [--horizons 1,2,45]
+
+Prints the median cost C over the trials at the rows' defaults and, per law
+and horizon, the best over a grid of q2 (for the held input refined
+between the grid's neighbours by a bounded scalar search in log q2).
+Takes about ten minutes on one core.
 """
 
 from __future__ import annotations
@@ -28,6 +36,7 @@ import argparse
 import control as ct
 import numpy as np
 import scipy.linalg as sl
+from scipy.optimize import minimize_scalar
 
 import dualadapt as da
 from dualadapt.problems import PROBLEMS
@@ -39,7 +48,7 @@ PROBLEM = "quadruple-tank-non-min-phase"
 HORIZONS = (1, 2, 3, 5, 10, 20, 45)
 #: q2 per sample of the horizon: the law's q2 is this times H, so that the
 #: input penalty keeps its weight against the H tracking terms
-Q2_PER_STEP = (0.001, 0.003, 0.01, 0.03, 0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
+Q2_PER_STEP = (1e-4, 3e-4, 0.001, 0.003, 0.01, 0.02, 0.04, 0.08, 0.16, 0.32)
 
 
 def linear_model(problem, x_op):
@@ -66,29 +75,27 @@ def prediction(A, B, C, H, moves):
     return Phi, Gamma
 
 
-def horizon_law(A, B, C, H, moves, q2, q_delta):
-    """u_k(dx_k, y_d, u_{k-1}) of the horizon law, a closure."""
+def horizon_law(A, B, C, H, moves, Q1, Q2):
+    """u_k(dx_k, y_d) of the horizon law, a closure: the minimiser of
+    (Y_d - Phi dx - Gamma U)' (I_H kron Q1) (...) + sum_i U_i' Q2 U_i."""
     m = B.shape[1]
     Phi, Gamma = prediction(A, B, C, H, moves)
-    D = np.eye(m * moves) - np.eye(m * moves, k=-m)  # the moves' differences
-    E = np.zeros((m * moves, m))
-    E[:m] = np.eye(m)
-    hessian = Gamma.T @ Gamma + q2 * np.eye(m * moves) + q_delta * D.T @ D
+    W = np.kron(np.eye(H), Q1)
+    hessian = Gamma.T @ W @ Gamma + np.kron(np.eye(moves), Q2)
     solve = sl.cho_factor(hessian)
 
     def law(dx, y_d, u_prev):
         target = np.tile(y_d, H)[None] - dx @ Phi.T
-        g = target @ Gamma + q_delta * u_prev @ E.T @ D
-        return sl.cho_solve(solve, g.T).T[:, :m]
+        return sl.cho_solve(solve, (target @ W @ Gamma).T).T[:, :m]
 
     return law
 
 
-def lq_law(A, B, C, q2):
+def lq_law(A, B, C, Q1, Q2):
     """The infinite-horizon LQ regulator to the held reference's steady state."""
     n, m = B.shape
-    P = sl.solve_discrete_are(A, B, C.T @ C, q2 * np.eye(m))
-    K = np.linalg.solve(q2 * np.eye(m) + B.T @ P @ B, B.T @ P @ A)
+    P = sl.solve_discrete_are(A, B, C.T @ Q1 @ C, Q2)
+    K = np.linalg.solve(Q2 + B.T @ P @ B, B.T @ P @ A)
     steady = np.block([[A - np.eye(n), B], [C, np.zeros((C.shape[0], m))]])
 
     def law(dx, y_d, u_prev):
@@ -117,6 +124,7 @@ def run(problem, law, noise, x_op, y_d, u_max):
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=20)
+    parser.add_argument("--horizons", default=",".join(map(str, HORIZONS)))
     args = parser.parse_args(argv)
     problem = PROBLEMS[PROBLEM]
     scenario = da.Scenario.for_problem(problem)
@@ -135,21 +143,42 @@ def main(argv=None) -> None:
     def cost(law):
         return run(problem, law, noise, x_op, y_d, u_max)
 
+    def weights(q2):
+        return scenario.with_(q2=q2).cost_weights()[:2]
+
     nothing = cost(lambda dx, yd, u: np.zeros_like(u))
-    print(f"u = 0: median C = {nothing:.1f} (half: {nothing / 2:.1f})\n")
+    print(f"u = 0: median C = {nothing:.1f} (half: {nothing / 2:.1f})")
+    H0, q0 = scenario.horizon, scenario.q2
+    default = cost(horizon_law(A, B, C, H0, 1, *weights(q0)))
+    print(f"the rows' defaults, H = {H0}, q2 = {q0:g}: median C = {default:.4g}\n")
     print("| law | H | best median C | q2 / H there |")
     print("|---|---|---|---|")
     for label, moves_of in (("held input", lambda H: 1), ("H free moves", None)):
-        for H in HORIZONS:
+        for H in map(int, args.horizons.split(",")):
             if moves_of is None and H < 5:
                 continue
             moves = H if moves_of is None else moves_of(H)
-            costs = {
-                q: cost(horizon_law(A, B, C, H, moves, q * H, 0.0)) for q in Q2_PER_STEP
-            }
+
+            def at(q, H=H, moves=moves):
+                return cost(horizon_law(A, B, C, H, moves, *weights(q * H)))
+
+            costs = {q: at(q) for q in Q2_PER_STEP}
             best = min(costs, key=costs.get)
-            print(f"| {label} | {H} | {costs[best]:.1f} | {best:g} |", flush=True)
-    lq = {q: cost(lq_law(A, B, C, q)) for q in (0.01, 0.1, 1.0, 10.0, 100.0, 1e3, 1e4)}
+            if moves == 1:  # refine between the grid's neighbours, in log q2
+                i = Q2_PER_STEP.index(best)
+                lo = np.log(Q2_PER_STEP[max(i - 1, 0)])
+                hi = np.log(Q2_PER_STEP[min(i + 1, len(Q2_PER_STEP) - 1)])
+                fine = minimize_scalar(
+                    lambda lq: at(np.exp(lq)),
+                    bounds=(lo, hi),
+                    method="bounded",
+                    options={"xatol": 0.02, "maxiter": 12},
+                )
+                if fine.fun < costs[best]:
+                    best = float(np.exp(fine.x))
+                    costs[best] = float(fine.fun)
+            print(f"| {label} | {H} | {costs[best]:.1f} | {best:.3g} |", flush=True)
+    lq = {q: cost(lq_law(A, B, C, *weights(q))) for q in 10.0 ** np.arange(-2, 5)}
     best = min(lq, key=lq.get)
     print(f"| infinite-horizon LQ | inf | {lq[best]:.1f} | q2 = {best:g} |")
 

@@ -258,7 +258,7 @@ class StudyResult:
     def diverged_as_inf(self, controller: str) -> np.ndarray:
         """Costs of one row with every diverged trial counting as inf.
 
-        A runaway keeps its real, finite cost in :attr:`costs`; ranking
+        A runaway keeps its real, finite cost in ``costs``; ranking
         settings or rows by that cost would reward a run that diverged
         early. This is the score :func:`~dualadapt.tune` takes the median
         of.
