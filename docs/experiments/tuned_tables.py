@@ -10,7 +10,12 @@ default), the best tuned dual row against the best tuned classical row
 (paired Wilcoxon test on the same trials) and the tuning's wall time.
 
     python docs/experiments/tuned_tables.py [--budget 12] [--train-trials 10]
-        [--trials 50] [--out tuned/] [--problems a,b]
+        [--trials 50] [--out tuned/] [--problems a,b] [--horizon-max H]
+
+``--horizon-max`` caps the horizon that the rows looking ahead tune (their
+``search_space``'s 1 .. H becomes 1 .. min(H, cap); the default H is still
+the first evaluation, and Optuna warns that it lies outside the range).
+``--no-default-rerun`` skips the held-out run of the tuned rows' defaults.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from pathlib import Path
 
 import dualadapt as da
 from dualadapt.problems import PROBLEMS
-from dualadapt.study import TUNING_SEED, paired_comparison
+from dualadapt.study import TUNING_SEED, Tunable, paired_comparison, search_space
 
 DUAL = ("UKF-Dual", "EKF-Dual", "UKF-Probing", "EKF-Probing")
 #: dual rows of the package that apply to some problems only (nothing to tune:
@@ -39,6 +44,22 @@ SUITE = (
 )
 
 
+def capped_spaces(rows, scenario, horizon_max):
+    """The rows' search spaces with the horizon capped; None: uncapped."""
+    if horizon_max is None:
+        return None
+    spaces = {}
+    for row in rows:
+        space = search_space(row, scenario)
+        spaces[row] = tuple(
+            Tunable(t.name, 1, min(t.high, horizon_max), log=True, integer=True)
+            if t.name == "horizon" and t.high > horizon_max
+            else t
+            for t in space
+        )
+    return spaces
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--budget", type=int, default=12)
@@ -49,6 +70,12 @@ def main(argv=None) -> None:
     parser.add_argument("--problems", default=",".join(SUITE))
     parser.add_argument("--rows", default=",".join(DUAL + CLASSICAL))
     parser.add_argument("--untuned", default="", help="rows run with defaults only")
+    parser.add_argument("--horizon-max", type=int, default=None)
+    parser.add_argument(
+        "--no-default-rerun",
+        action="store_true",
+        help="skip the held-out run of the tuned rows' defaults (printed as nan)",
+    )
     args = parser.parse_args(argv)
     rows = args.rows.split(",")
     untuned = [r for r in args.untuned.split(",") if r]
@@ -66,6 +93,7 @@ def main(argv=None) -> None:
             out=args.out / name,
             resume=(args.out / name).exists(),
             jobs=args.jobs,
+            space=capped_spaces(tuned_rows, scenario, args.horizon_max),
         )
         tune_s = time.perf_counter() - start
         held = da.run_study(
@@ -78,17 +106,19 @@ def main(argv=None) -> None:
             chunk=max(1, args.trials // args.jobs),
         )
         # the rows left untuned run their default in ``held`` already
-        plain = da.run_study(
-            problem,
-            tuned_rows,
-            trials=args.trials,
-            seed=0,
-            jobs=args.jobs,
-            chunk=max(1, args.trials // args.jobs),
-        )
+        plain = None
+        if not args.no_default_rerun:
+            plain = da.run_study(
+                problem,
+                tuned_rows,
+                trials=args.trials,
+                seed=0,
+                jobs=args.jobs,
+                chunk=max(1, args.trials // args.jobs),
+            )
 
         def median(res, r):
-            return res.median_diverged_as_inf(r)
+            return float("nan") if res is None else res.median_diverged_as_inf(r)
 
         print(
             f"\n### `{name}`: tuned on {args.budget} x {args.train_trials} "
