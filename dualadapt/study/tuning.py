@@ -9,10 +9,12 @@ reported studies. The settings chosen are written to a JSON file
 (:func:`~dualadapt.write_settings`, :func:`~dualadapt.read_settings`) that
 :func:`~dualadapt.study.run_study` and ``dualadapt study --settings`` apply.
 
-What is tuned, per row (:data:`~dualadapt.study.SEARCH_SPACES`): the dual and IDC rows
+What is tuned, per row (:data:`~dualadapt.study.SEARCH_SPACES`, and
+:func:`~dualadapt.study.search_space` on a scenario): the dual and IDC rows
 (UKF-, EKF-, SRUKF-) the :class:`~dualadapt.study.scenario.Scenario` fields
 of their filter, law and model (q2, p0, q_rho, z0_bound, q_delta,
-gain_prior); RLS-CE q2 and q_delta; the baselines MRAC, STR, MFAC,
+gain_prior), and where they look H > 1 samples ahead their horizon in
+1 .. H; RLS-CE q2 and q_delta; the baselines MRAC, STR, MFAC,
 NN-GD-CE and GPC the keyword arguments of their constructors, over ranges
 around the grids of docs/experiments/tune_baselines.py. The rows that have
 nothing to tune (Known-model, the Gain- rows) have an empty space, and
