@@ -285,6 +285,17 @@ def test_a_row_that_looks_ahead_tunes_its_horizon_from_one_to_its_default():
     assert high == da.study.problem_horizon(pplus.problem, pplus.dt) > 2
 
 
+def test_search_space_refuses_an_unknown_row_and_a_non_scenario():
+    with pytest.raises(
+        ValueError, match="'row' parameter of search_space must be among"
+    ):
+        tuning.search_space("UKF-Dul", INTEGRATOR)
+    with pytest.raises(
+        TypeError, match="'scenario' parameter of search_space must be a Scen"
+    ):
+        tuning.search_space("UKF-Dual", PROBLEMS["van-der-pol"])
+
+
 def test_tune_draws_the_horizon_and_runs_each_setting_as_run_study_does():
     res = da.tune(INTEGRATOR.with_(horizon=3), ["EKF-Dual"], budget=4, trials=2, jobs=1)
     history = res.history["EKF-Dual"]

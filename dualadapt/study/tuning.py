@@ -347,6 +347,13 @@ def search_space(row: str, scenario: Scenario) -> tuple[Tunable, ...]:
     -------
     tuple of Tunable
 
+    Raises
+    ------
+    ValueError
+        For a row that is not registered.
+    TypeError
+        For a ``scenario`` that is not a Scenario.
+
     Examples
     --------
     >>> import dualadapt as da
@@ -359,6 +366,11 @@ target='scenario', default=None)
     >>> [t.name for t in search_space("UKF-Dual", da.PAPER)][-1]
     'gain_prior'
     """
+    owner = "search_space"
+    known = registry.controller_names()
+    check_choice(row, known, "row", owner, f"be among {list(known)}")
+    if not isinstance(scenario, Scenario):
+        raise parameter_error("scenario", owner, "be a Scenario", scenario, TypeError)
     space = SEARCH_SPACES.get(row, ())
     horizon = _row_horizon(row, scenario)
     # the probing law looks two samples ahead already: H = 1 and 2 are one law
