@@ -281,8 +281,10 @@ def test_a_row_that_looks_ahead_tunes_its_horizon_from_one_to_its_default():
     )
     assert tuning.search_space("UKF-Probing", lookahead)[-1].high == 3
     pplus = da.Scenario.for_problem(PROBLEMS["quadruple-tank-non-min-phase"], fit=False)
-    high = tuning.search_space("EKF-Predictive", pplus)[-1].high
-    assert high == da.study.problem_horizon(pplus.problem, pplus.dt) > 2
+    drawn = tuning.search_space("EKF-Predictive", pplus)[-1]
+    expected = da.study.problem_horizon(pplus.problem, pplus.dt)
+    assert (drawn.low, drawn.high, drawn.default) == (2, expected, expected)
+    assert expected > 2  # and H = 1, another model there, is not drawn
 
 
 def test_search_space_refuses_an_unknown_row_and_a_non_scenario():

@@ -335,7 +335,10 @@ def search_space(row: str, scenario: Scenario) -> tuple[Tunable, ...]:
     H > 2: their probing law looks two samples ahead at H = 1 and 2 alike
     and composes with the horizon only above 2
     (:mod:`dualadapt.control.probing`), so at H = 2 the horizon would be a
-    dimension that changes nothing.
+    dimension that changes nothing. A predictive row on a scenario without
+    a ``horizon`` (``fit=False``) draws H in 2 .. H: at H = 1 its factory
+    builds the one-step probing row on the scenario's own model and
+    regressor, not on the predictive rows' ARX + MLP model.
 
     Parameters
     ----------
@@ -376,7 +379,12 @@ target='scenario', default=None)
     # the probing law looks two samples ahead already: H = 1 and 2 are one law
     shortest = 3 if row.endswith(("-Probing", "-Predictive")) else 2
     if horizon >= shortest:
-        space = (*space, Tunable("horizon", 1, horizon, log=True, integer=True))
+        if scenario.horizon is None:  # a predictive row's H from the problem
+            # at H = 1 its factory builds the probing row on another model
+            tunable = Tunable("horizon", 2, horizon, log=True, integer=True)
+            space = (*space, dataclasses.replace(tunable, default=horizon))
+        else:
+            space = (*space, Tunable("horizon", 1, horizon, log=True, integer=True))
     return tuple(space)
 
 
