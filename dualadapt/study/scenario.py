@@ -14,7 +14,12 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from .. import preset
-from .._validation import check_output_bound, check_positive_int, parameter_error
+from .._validation import (
+    check_output_bound,
+    check_positive_int,
+    check_real,
+    parameter_error,
+)
 from ..control.dual import DualIDCController
 from ..control.idc import MODES
 from ..control.predictive import check_horizon
@@ -218,14 +223,9 @@ class Scenario:
         object.__setattr__(
             self, "y_bound", check_output_bound(self.y_bound, "y_bound", owner)
         )
-        if isinstance(self.gain_prior, bool) or not isinstance(
-            self.gain_prior, (int, float, np.integer, np.floating)
-        ):
-            raise parameter_error(
-                "gain_prior", owner, "be a real number", self.gain_prior, TypeError
-            )
-        if not np.isfinite(self.gain_prior):
-            raise parameter_error("gain_prior", owner, "be finite", self.gain_prior)
+        check_real(
+            self.gain_prior, "gain_prior", owner, "be a finite real number", np.isfinite
+        )
         if self.scales is not None:
             if not isinstance(self.scales, SignalScales):
                 raise parameter_error(
