@@ -145,12 +145,29 @@ def _predictive_row(estimator: str):
     one-step probing row itself, whose law the predictive law is at H = 1."""
 
     def factory(scenario: Scenario):
-        horizon = scenario.horizon or problem_horizon(scenario.problem, scenario.dt)
+        horizon = predictive_horizon(scenario)
         if horizon == 1:
             return scenario.with_(estimator=estimator, mode="probing").controller()
         return predictive_controller(scenario, estimator, horizon)
 
     return factory
+
+
+def predictive_horizon(scenario: Scenario) -> int:
+    """The horizon of the predictive rows on ``scenario``.
+
+    The scenario's ``horizon``, or where it sets none the problem's
+    (:func:`~dualadapt.study.problem_horizon`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Returns
+    -------
+    int
+    """
+    return scenario.horizon or problem_horizon(scenario.problem, scenario.dt)
 
 
 def predictive_controller(scenario: Scenario, estimator: str, horizon: int):

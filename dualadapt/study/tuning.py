@@ -60,7 +60,6 @@ from ..control.baselines.rls_ce import RLS_PRESET
 from . import registry
 from .checkpoints import ResumeMismatch, _differences
 from .datafiles import atomic_write
-from .defaults import problem_horizon
 from .executors import check_scheduler, default_jobs
 from .problem import Problem
 from .scenario import Scenario
@@ -316,11 +315,9 @@ def _row_horizon(row: str, scenario: Scenario) -> int:
     """The horizon row ``row`` looks ahead on ``scenario`` (1: one step)."""
     if not row.startswith(("UKF-", "EKF-", "SRUKF-")):
         return 1
-    if scenario.horizon is not None:
-        return scenario.horizon
     if row.endswith("-Predictive"):
-        return problem_horizon(scenario.problem, scenario.dt)
-    return 1
+        return registry.predictive_horizon(scenario)
+    return scenario.horizon or 1
 
 
 def search_space(row: str, scenario: Scenario) -> tuple[Tunable, ...]:
