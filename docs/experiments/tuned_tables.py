@@ -60,6 +60,19 @@ def capped_spaces(rows, scenario, horizon_max):
     return spaces
 
 
+def held_out(problem, rows, args, settings=None):
+    """The rows on the held-out trials: ``args.trials`` of seed 0."""
+    return da.run_study(
+        problem,
+        rows,
+        trials=args.trials,
+        seed=0,
+        jobs=args.jobs,
+        settings=settings,
+        chunk=max(1, args.trials // args.jobs),
+    )
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--budget", type=int, default=12)
@@ -96,26 +109,9 @@ def main(argv=None) -> None:
             space=capped_spaces(tuned_rows, scenario, args.horizon_max),
         )
         tune_s = time.perf_counter() - start
-        held = da.run_study(
-            problem,
-            applies,
-            trials=args.trials,
-            seed=0,
-            jobs=args.jobs,
-            settings=tuning.settings,
-            chunk=max(1, args.trials // args.jobs),
-        )
+        held = held_out(problem, applies, args, tuning.settings)
         # the rows left untuned run their default in ``held`` already
-        plain = None
-        if not args.no_default_rerun:
-            plain = da.run_study(
-                problem,
-                tuned_rows,
-                trials=args.trials,
-                seed=0,
-                jobs=args.jobs,
-                chunk=max(1, args.trials // args.jobs),
-            )
+        plain = None if args.no_default_rerun else held_out(problem, tuned_rows, args)
 
         def median(res, r):
             return float("nan") if res is None else res.median_diverged_as_inf(r)
