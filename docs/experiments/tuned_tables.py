@@ -21,12 +21,13 @@ the first evaluation, and Optuna warns that it lies outside the range).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
 import dualadapt as da
 from dualadapt.problems import PROBLEMS
-from dualadapt.study import TUNING_SEED, Tunable, paired_comparison, search_space
+from dualadapt.study import TUNING_SEED, paired_comparison, search_space
 
 DUAL = ("UKF-Dual", "EKF-Dual", "UKF-Probing", "EKF-Probing")
 #: dual rows of the package that apply to some problems only (nothing to tune:
@@ -52,7 +53,7 @@ def capped_spaces(rows, scenario, horizon_max):
     for row in rows:
         space = search_space(row, scenario)
         spaces[row] = tuple(
-            Tunable(t.name, 1, min(t.high, horizon_max), log=True, integer=True)
+            dataclasses.replace(t, high=horizon_max)
             if t.name == "horizon" and t.high > horizon_max
             else t
             for t in space
