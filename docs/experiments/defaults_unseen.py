@@ -167,17 +167,18 @@ PLANTS = (
 )
 
 
-def main(argv=None) -> None:
+def main(argv=None, plants=PLANTS) -> None:
+    """The table for ``plants`` (default: this module's six)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--plants", default=",".join(p.name for p in PLANTS))
+    parser.add_argument("--plants", default=",".join(p.name for p in plants))
     args = parser.parse_args(argv)
     rows = [*DUAL, *CLASSICAL]
     print("| plant | H | " + " | ".join(rows) + " | UKF-Dual / best classical |")
     print("|---" * (len(rows) + 3) + "|")
-    for problem in PLANTS:
+    for problem in plants:
         if problem.name not in args.plants.split(","):
             continue
         scenario = da.Scenario.for_problem(problem)
