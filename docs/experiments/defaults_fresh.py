@@ -24,6 +24,7 @@ import numpy as np
 import dualadapt as da
 
 sys.path.insert(0, os.path.dirname(__file__))
+from defaults_unseen import _problem  # noqa: E402
 from defaults_unseen import main as unseen_main  # noqa: E402
 from predictive_unseen import msd_plant, pend_plant  # noqa: E402
 
@@ -76,17 +77,26 @@ def slow_lag(dt):
     return ct.sample_system(sys, dt, method="zoh", name="plant")
 
 
+def second_order(w, z, gain, dt):
+    """gain w^2 / (s^2 + 2 z w s + w^2), sampled with a zero-order hold."""
+    sys = ct.ss([[0, 1], [-(w**2), -2 * z * w]], [[0], [gain * w**2]], [[1, 0]], [[0]])
+    return ct.sample_system(sys, dt, method="zoh", name="plant")
+
+
+def two_lags(gain, t1, t2, dt):
+    """gain / ((t1 s + 1)(t2 s + 1)), sampled with a zero-order hold."""
+    sys = ct.tf2ss(ct.tf([gain], np.polymul([t1, 1], [t2, 1])))
+    return ct.sample_system(sys, dt, method="zoh", name="plant")
+
+
 def overdamped(dt):
     """1.5 / ((s + 1)(4 s + 1)), sampled with a zero-order hold."""
-    sys = ct.tf2ss(ct.tf([1.5], np.polymul([1, 1], [4, 1])))
-    return ct.sample_system(sys, dt, method="zoh", name="plant")
+    return two_lags(1.5, 1.0, 4.0, dt)
 
 
 def underdamped(dt):
     """omega = 3 rad/s, zeta = 0.3, static gain 1, sampled (ZOH)."""
-    w, z = 3.0, 0.3
-    sys = ct.ss([[0, 1], [-(w**2), -2 * z * w]], [[0], [w**2]], [[1, 0]], [[0]])
-    return ct.sample_system(sys, dt, method="zoh", name="plant")
+    return second_order(3.0, 0.3, 1.0, dt)
 
 
 def cart(dt):
@@ -124,45 +134,35 @@ def tanks(dt):
     return da.sampled_system(sys, dt, name="plant")
 
 
-def _problem(name, plant, reference, *, s=1, n=1, p=0, dt, n_steps, noise, u_max, x0):
-    return da.Problem(
-        name=name,
-        plant=plant,
-        reference=reference,
-        s=s,
-        n=n,
-        p=p,
-        dt=dt,
-        n_steps=n_steps,
-        noise_var=noise**2,
-        u_max=u_max,
-        source="ours (docs/experiments/defaults_fresh.py)",
-        x0=x0,
-    )
+_SOURCE = "ours (docs/experiments/defaults_fresh.py)"
+
+
+def _fresh(name, plant, reference, **kw):
+    return _problem(name, plant, reference, source=_SOURCE, **kw)
 
 
 FRESH = (
-    _problem(
+    _fresh(
         "fast-lag",
         fast_lag,
         square40,
         dt=0.1,
         n_steps=240,
-        noise=0.02,
+        noise_std=0.02,
         u_max=1.5,
         x0=(0.0,),
     ),
-    _problem(
+    _fresh(
         "slow-lag",
         slow_lag,
         square60,
         dt=1.0,
         n_steps=240,
-        noise=0.01,
+        noise_std=0.01,
         u_max=1.0,
         x0=(0.0,),
     ),
-    _problem(
+    _fresh(
         "overdamped",
         overdamped,
         sine_30s,
@@ -170,11 +170,11 @@ FRESH = (
         p=1,
         dt=0.5,
         n_steps=240,
-        noise=0.01,
+        noise_std=0.01,
         u_max=3.0,
         x0=(0.0, 0.0),
     ),
-    _problem(
+    _fresh(
         "underdamped",
         underdamped,
         sine_8s,
@@ -182,11 +182,11 @@ FRESH = (
         p=1,
         dt=0.15,
         n_steps=300,
-        noise=0.005,
+        noise_std=0.005,
         u_max=3.0,
         x0=(0.0, 0.0),
     ),
-    _problem(
+    _fresh(
         "cart",
         cart,
         sine_10s,
@@ -194,11 +194,11 @@ FRESH = (
         p=1,
         dt=0.1,
         n_steps=300,
-        noise=0.002,
+        noise_std=0.002,
         u_max=10.0,
         x0=(0.0, 0.0),
     ),
-    _problem(
+    _fresh(
         "pendulum-2m",
         long_pendulum,
         sine_15s,
@@ -206,18 +206,18 @@ FRESH = (
         p=1,
         dt=0.2,
         n_steps=300,
-        noise=0.005,
+        noise_std=0.005,
         u_max=8.0,
         x0=(0.0, 0.0),
     ),
-    _problem(
+    _fresh(
         "tanks-80-20",
         tanks,
         sines_tanks,
         s=2,
         dt=4.0,
         n_steps=240,
-        noise=0.02,
+        noise_std=0.02,
         u_max=0.3,
         x0=(_H0, _H0),
     ),
@@ -225,10 +225,7 @@ FRESH = (
 
 
 def main(argv=None) -> None:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if "--seed" not in argv:
-        argv += ["--seed", str(SEED)]
-    unseen_main(argv, plants=FRESH)
+    unseen_main(argv, plants=FRESH, seed=SEED, description=__doc__.splitlines()[0])
 
 
 if __name__ == "__main__":

@@ -1,6 +1,10 @@
-"""UKF-Dual with defaults only, on plants of our own that no default was chosen on.
+"""UKF-Dual with defaults only, on six plants of our own outside the library.
 
-Six plants outside the problem library, of the kinds the fitted defaults
+When first written no default had been chosen on them; since then they
+served in choosing the gain prior's threshold (gain_prior.py --unseen) and
+the horizon rule's fraction (docs/reproduction.md), so they are no longer
+an unseen check: defaults_fresh.py holds one. Six plants outside the
+problem library, of the kinds the fitted defaults
 (dualadapt.study.defaults) are built for: a first-order and a second-order
 linear plant given as discrete ``ct.ss`` systems, a damped pendulum sampled
 at 20 samples per period, mass-spring-dampers in metres and in millimetres,
@@ -8,6 +12,10 @@ and a two-input two-output pair of coupled tanks. Each runs UKF-Dual and
 EKF-Dual beside the classical rows with every row's defaults, and prints
 the median rms error over the reference's rms and UKF-Dual's median cost
 over the best classical row's (the issue's goal: at most 0.3 and 1.2).
+For the first-order plants it also prints a reference point: the rms
+ratio of the exact model's one-step inverse clipped to u_max, without
+noise, where the input bound and the one-sample delay, not the learning,
+limit the tracking.
 
     python docs/experiments/defaults_unseen.py [--trials 20] [--seed 1000]
 """
@@ -98,8 +106,21 @@ def tanks_plant(dt):
 
 
 def _problem(
-    name, plant, reference, *, s=1, n=1, p=0, dt, n_steps, noise_std, u_max, x0
+    name,
+    plant,
+    reference,
+    *,
+    s=1,
+    n=1,
+    p=0,
+    dt,
+    n_steps,
+    noise_std,
+    u_max,
+    x0,
+    source="ours (docs/experiments/defaults_unseen.py)",
 ):
+    """A Problem of ours, with the noise given by its standard deviation."""
     return da.Problem(
         name=name,
         plant=plant,
@@ -111,7 +132,7 @@ def _problem(
         n_steps=n_steps,
         noise_var=noise_std**2,
         u_max=u_max,
-        source="ours (docs/experiments/defaults_unseen.py)",
+        source=source,
         x0=x0,
     )
 
@@ -167,11 +188,29 @@ PLANTS = (
 )
 
 
-def main(argv=None, plants=PLANTS) -> None:
-    """The table for ``plants`` (default: this module's six)."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def clipped_inverse_floor(problem) -> float | None:
+    """The rms ratio of u_k = clip((y_d,k+1 - c a x_k) / (c b), +-u_max) on a
+    first-order discrete ct.ss plant, noise-free (None for other plants):
+    the exact model's one-step inverse, as the study counts the cost."""
+    plant = problem.make_plant(problem.dt)
+    if not isinstance(plant, ct.StateSpace) or plant.nstates != 1:
+        return None
+    a, b, c = (float(M[0, 0]) for M in (plant.A, plant.B, plant.C))
+    y_d = problem.make_reference(problem.n_steps + 1, problem.dt)[0]
+    x, cost = float(problem.x0[0]), 0.0
+    for k in range(problem.n_steps):
+        cost += (y_d[k] - c * x) ** 2
+        u = np.clip((y_d[k + 1] / c - a * x) / b, -problem.u_max, problem.u_max)
+        x = a * x + b * u
+    return float(np.sqrt(cost / np.sum(y_d[:-1] ** 2)))
+
+
+def main(argv=None, plants=PLANTS, seed=1000, description=None) -> None:
+    """The table for ``plants`` (default: this module's six) on ``seed``
+    (the default of ``--seed``); ``description`` is the ``--help`` line."""
+    parser = argparse.ArgumentParser(description=description or __doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=20)
-    parser.add_argument("--seed", type=int, default=1000)
+    parser.add_argument("--seed", type=int, default=seed)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--plants", default=",".join(p.name for p in plants))
     args = parser.parse_args(argv)
@@ -210,6 +249,10 @@ def main(argv=None, plants=PLANTS) -> None:
         f"{args.trials} trials, seed {args.seed}; the last column is UKF-Dual's "
         "median cost over the best classical row's."
     )
+    for problem in plants:
+        floor = clipped_inverse_floor(problem)
+        if floor is not None and problem.name in args.plants.split(","):
+            print(f"{problem.name}: the clipped exact inverse's rms ratio {floor:.3f}")
 
 
 if __name__ == "__main__":
