@@ -16,6 +16,8 @@ default), the best tuned dual row against the best tuned classical row
 ``search_space``'s 1 .. H becomes 1 .. min(H, cap); the default H is still
 the first evaluation, and Optuna warns that it lies outside the range).
 ``--no-default-rerun`` skips the held-out run of the tuned rows' defaults.
+``--tuning-seed`` replicates the tuning on other training trials and
+sampler draws (the held-out trials stay those of seed 0).
 """
 
 from __future__ import annotations
@@ -86,11 +88,20 @@ def main(argv=None) -> None:
     parser.add_argument("--untuned", default="", help="rows run with defaults only")
     parser.add_argument("--horizon-max", type=int, default=None)
     parser.add_argument(
+        "--tuning-seed",
+        type=int,
+        default=TUNING_SEED,
+        help="root seed of the training trials and the sampler (a replicate "
+        "of the tuning; never 0, the held-out seed)",
+    )
+    parser.add_argument(
         "--no-default-rerun",
         action="store_true",
         help="skip the held-out run of the tuned rows' defaults (printed as nan)",
     )
     args = parser.parse_args(argv)
+    if args.tuning_seed == 0:
+        parser.error("--tuning-seed must not be 0, the held-out trials' seed")
     rows = args.rows.split(",")
     untuned = [r for r in args.untuned.split(",") if r]
     for name in args.problems.split(","):
@@ -104,6 +115,7 @@ def main(argv=None) -> None:
             tuned_rows,
             budget=args.budget,
             trials=args.train_trials,
+            seed=args.tuning_seed,
             out=args.out / name,
             resume=(args.out / name).exists(),
             jobs=args.jobs,
@@ -119,7 +131,7 @@ def main(argv=None) -> None:
 
         print(
             f"\n### `{name}`: tuned on {args.budget} x {args.train_trials} "
-            f"trials of seed {TUNING_SEED}, {tune_s:.0f} s; held out: "
+            f"trials of seed {args.tuning_seed}, {tune_s:.0f} s; held out: "
             f"{args.trials} trials of seed 0\n"
         )
         print("| row | tuned median | default median | setting |")
