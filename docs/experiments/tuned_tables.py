@@ -4,10 +4,11 @@ For each benchmark problem, ``da.tune`` gives every row of ``--rows`` the
 same number of Optuna evaluations (``--budget``), each the median cost of
 ``--train-trials`` trials on the tuning seed (``TUNING_SEED`` unless
 ``--tuning-seed`` is given: no reported trial is a tuning trial), the
-row's default first. The chosen settings then run ``--trials`` trials on seed 0, with every row's default
-beside it. Prints, per problem, the held-out median of each row (tuned and
-default), the best tuned dual row against the best tuned classical row
-(paired Wilcoxon test on the same trials) and the tuning's wall time.
+row's default first. The chosen settings then run ``--trials`` trials
+on seed 0, with every row's default beside it. Prints, per problem, the
+held-out median of each row (tuned and default), the best tuned dual row
+against the best tuned classical row (paired Wilcoxon test on the same
+trials) and the tuning's wall time.
 
     python docs/experiments/tuned_tables.py [--budget 12] [--train-trials 10]
         [--trials 50] [--out tuned/] [--problems a,b] [--horizon-max H]
