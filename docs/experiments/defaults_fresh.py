@@ -24,7 +24,7 @@ import numpy as np
 import dualadapt as da
 
 sys.path.insert(0, os.path.dirname(__file__))
-from defaults_unseen import _problem  # noqa: E402
+from defaults_unseen import _problem, second_order, square, two_lags  # noqa: E402
 from defaults_unseen import main as unseen_main  # noqa: E402
 from predictive_unseen import msd_plant, pend_plant  # noqa: E402
 
@@ -33,14 +33,12 @@ SEED = 2000
 
 def square40(n_samples, dt):
     """+-1, switching every 20 samples."""
-    k = np.arange(n_samples)
-    return np.where((k // 20) % 2 == 0, 1.0, -1.0)[None, :]
+    return square(n_samples, dt, period=40)
 
 
 def square60(n_samples, dt):
     """+-1, switching every 30 samples."""
-    k = np.arange(n_samples)
-    return np.where((k // 30) % 2 == 0, 1.0, -1.0)[None, :]
+    return square(n_samples, dt, period=60)
 
 
 def sine_30s(n_samples, dt):
@@ -74,18 +72,6 @@ def fast_lag(dt):
 def slow_lag(dt):
     """3 / (8 s + 1), sampled with a zero-order hold."""
     sys = ct.ss([[-1 / 8]], [[3 / 8]], [[1.0]], [[0.0]])
-    return ct.sample_system(sys, dt, method="zoh", name="plant")
-
-
-def second_order(w, z, gain, dt):
-    """gain w^2 / (s^2 + 2 z w s + w^2), sampled with a zero-order hold."""
-    sys = ct.ss([[0, 1], [-(w**2), -2 * z * w]], [[0], [gain * w**2]], [[1, 0]], [[0]])
-    return ct.sample_system(sys, dt, method="zoh", name="plant")
-
-
-def two_lags(gain, t1, t2, dt):
-    """gain / ((t1 s + 1)(t2 s + 1)), sampled with a zero-order hold."""
-    sys = ct.tf2ss(ct.tf([gain], np.polymul([t1, 1], [t2, 1])))
     return ct.sample_system(sys, dt, method="zoh", name="plant")
 
 

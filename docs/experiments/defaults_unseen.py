@@ -60,12 +60,22 @@ def lag_plant(dt):
     return ct.ss([[0.92]], [[0.3]], [[1.0]], [[0.0]], dt, name="plant")
 
 
+def second_order(w, z, gain, dt):
+    """gain w^2 / (s^2 + 2 z w s + w^2), sampled with a zero-order hold."""
+    sys = ct.ss([[0, 1], [-(w**2), -2 * z * w]], [[0], [gain * w**2]], [[1, 0]], [[0]])
+    return ct.sample_system(sys, dt, method="zoh", name="plant")
+
+
+def two_lags(gain, t1, t2, dt):
+    """gain / ((t1 s + 1)(t2 s + 1)), sampled with a zero-order hold."""
+    sys = ct.tf2ss(ct.tf([gain], np.polymul([t1, 1], [t2, 1])))
+    return ct.sample_system(sys, dt, method="zoh", name="plant")
+
+
 def second_order_plant(dt):
     """omega = 1.5 rad/s, zeta = 0.5, static gain 2, sampled (ZOH): relative
     degree 2 in continuous time, a zero near -1 after sampling."""
-    w, z = 1.5, 0.5
-    sys = ct.ss([[0, 1], [-(w**2), -2 * z * w]], [[0], [2 * w**2]], [[1, 0]], [[0]])
-    return ct.sample_system(sys, dt, method="zoh", name="plant")
+    return second_order(1.5, 0.5, 2.0, dt)
 
 
 def pendulum_plant(dt):

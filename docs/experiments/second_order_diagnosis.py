@@ -25,8 +25,7 @@ import numpy as np
 import dualadapt as da
 
 sys.path.insert(0, os.path.dirname(__file__))
-from defaults_fresh import second_order, two_lags  # noqa: E402
-from defaults_unseen import _problem  # noqa: E402
+from defaults_unseen import _problem, second_order, two_lags  # noqa: E402
 from gain_prior import test_diagonal  # noqa: E402
 from predictive_unseen import msd_plant  # noqa: E402
 
