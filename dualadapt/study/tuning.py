@@ -731,11 +731,6 @@ def _check_space(space, controllers, owner, scenario) -> dict:
     return spaces
 
 
-def _training_median(result, row) -> float:
-    """The objective: the median cost, a diverged trial counting as inf."""
-    return result.median_diverged_as_inf(row)
-
-
 def _sampler_seed(seed: int, row: str, evaluation: int) -> int:
     """The TPE sampler's seed of one evaluation of one row.
 
@@ -904,7 +899,8 @@ def tune(
             settings={row: setting},
             _owner=owner,
         )
-        return _training_median(res, row)
+        # the objective: the median cost, a diverged trial counting as inf
+        return res.median_diverged_as_inf(row)
 
     result = TuningResult({}, {}, {}, {}, {})
     records = {}
