@@ -141,8 +141,8 @@ def package_cost(core, H, state, y_d, u):
     rollout = RecedingHorizon(H).horizon_of(
         core, state.evaluation, state.z, state.x_prev
     )
-    outs = rollout.rollout(u[None, :], H)
-    per_step = rollout.cost(outs, core.q1, core.q4, y_d, u[None, :])
+    outs = rollout.rollout(u[None, None, :], H)  # one candidate, one move
+    per_step = rollout.cost(outs, core.q1, core.q4, y_d)
     J = RecedingHorizon._cost(core, rollout, outs, y_d, u, state.u_prev)
     return float(J), np.array([float(c[0]) for c in per_step])
 

@@ -58,7 +58,12 @@ from .policy import (
     check_input_bound,
     initial_weights,
 )
-from .predictive import RecedingHorizon, check_horizon
+from .predictive import (
+    RecedingHorizon,
+    check_horizon,
+    check_moves,
+    check_reference_window,
+)
 from .probing import DEFAULT_PROBE_HORIZON, ProbingLookahead, check_probe_horizon
 from .strategies import ESTIMATORS, predicted_output
 
@@ -220,6 +225,13 @@ class IDCCore:
         H of the predictive law (:mod:`dualadapt.control.predictive`): u_k
         minimises the expected cost of y_{k+1} ... y_{k+H} with u held,
         weighted as (14) with this core's Q4. 1: the one-step law (11).
+    moves : int
+        M of the predictive law: free inputs along the horizon, 1 .. H
+        (1: u held over it).
+    preview : bool
+        The predictive law reads the reference's next H samples: the y_d
+        of :meth:`advance` and :meth:`step` is then y_d,k+1 ... y_d,k+H,
+        shape (..., H, s) (:attr:`reference_window`).
     """
 
     layout: NetworkLayout
@@ -236,6 +248,8 @@ class IDCCore:
     probing: bool = False
     probe_horizon: int = DEFAULT_PROBE_HORIZON
     horizon: int = 1
+    moves: int = 1
+    preview: bool = False
 
     #: python-control ``params`` that may change at simulation time.
     param_names = ("mode", "Q3", "u_max", "Q_delta")
@@ -244,6 +258,12 @@ class IDCCore:
     def s(self) -> int:
         """Number of plant inputs and outputs."""
         return self.layout.s
+
+    @property
+    def reference_window(self) -> int | None:
+        """How many reference samples, y_d,k+1 on, :meth:`advance` reads:
+        H with ``preview``, else None (y_d,k+1 alone, shape (..., s))."""
+        return self.horizon if self.preview else None
 
     @property
     def param_defaults(self) -> dict:
@@ -404,7 +424,9 @@ class IDCCore:
         (None without the probing law)."""
         return ProbingLookahead(self.probe_horizon) if self.probing else None
 
-    def probing_law(self, evaluation, z, P, x, y_d, u_prev, learns) -> np.ndarray:
+    def probing_law(
+        self, evaluation, z, P, x, y_d, u_prev, learns, preview=None
+    ) -> np.ndarray:
         """u_k of the probing law (:mod:`dualadapt.control.probing`), bounded.
 
         Parameters
@@ -423,6 +445,8 @@ class IDCCore:
             Whether y_{k+1} will be learnt from; elsewhere the IDC u (the
             cautious u for ``mode="probing"``), or the predictive law's u
             with a ``horizon`` > 2.
+        preview : ndarray, shape (..., W, s), optional
+            y_d,k+1 ... y_d,k+W for the predictive law (``preview``).
 
         Returns
         -------
@@ -432,7 +456,7 @@ class IDCCore:
         tail = None
         if self.horizon > 2:  # composed: the search starts at the predictive u
             u, tail = self.predictor.control(
-                self, evaluation, z, x, y_d, u_prev, u_prev, tail_from=2
+                self, evaluation, z, x, y_d, u_prev, u_prev, 2, preview
             )
         else:
             u = solve_law(terms, y_d, self.q1, self.q2, self.q_delta, u_prev)  # (11)
@@ -450,9 +474,10 @@ class IDCCore:
     @cached_property
     def predictor(self) -> RecedingHorizon:
         """The predictive law's :class:`~dualadapt.control.RecedingHorizon`."""
-        return RecedingHorizon(check_horizon(self.horizon, "IDCCore"))
+        H = check_horizon(self.horizon, "IDCCore")
+        return RecedingHorizon(H, moves=check_moves(self.moves, H, "IDCCore"))
 
-    def predictive_law(self, evaluation, z, x, y_d, u_prev) -> np.ndarray:
+    def predictive_law(self, evaluation, z, x, y_d, u_prev, preview=None):
         """u_k of the predictive law (:mod:`dualadapt.control.predictive`), bounded.
 
         Parameters
@@ -467,12 +492,16 @@ class IDCCore:
             y_d,k+1, held over the horizon.
         u_prev : ndarray, shape (..., s)
             Applied u_{k-1}: the warm start, and the Q_Delta penalty's base.
+        preview : ndarray, shape (..., W, s), optional
+            y_d,k+1 ... y_d,k+W in place of y_d held (``preview``).
 
         Returns
         -------
         ndarray, shape (..., s)
         """
-        return self.predictor.control(self, evaluation, z, x, y_d, u_prev, u_prev)
+        return self.predictor.control(
+            self, evaluation, z, x, y_d, u_prev, u_prev, preview=preview
+        )
 
     @cached_property
     def q4(self) -> np.ndarray:
@@ -509,8 +538,8 @@ class IDCCore:
             Applied input u_{k-1}.
         y : ndarray, shape (..., s)
             Measurement y_k; NaN or inf marks a lost sample.
-        y_d : ndarray, shape (..., s)
-            Reference y_d,k+1.
+        y_d : ndarray, shape (..., s), or (..., H, s) with ``preview``
+            Reference y_d,k+1 (with ``preview`` y_d,k+1 ... y_d,k+H).
         correct : bool
             False at k = 0, when there is no earlier input to learn from.
         evaluation : NamedTuple, optional
@@ -544,11 +573,14 @@ class IDCCore:
         n = self.layout.regressor.n
         substituted = regressor_holds_substitute(substituted, lost, n)
         evaluation, P, repaired = self.evaluate(z, P, x)
+        preview = None
+        if self.preview:  # y_d,k+1 ... y_d,k+H: the law's y_d is the first
+            preview, y_d = y_d, y_d[..., 0, :]
         if self.probing:  # no probing for a y_{k+1} that is withheld
             learns = np.asarray(substituted) == 0
-            u = self.probing_law(evaluation, z, P, x, y_d, u_prev, learns)
+            u = self.probing_law(evaluation, z, P, x, y_d, u_prev, learns, preview)
         elif self.horizon > 1:
-            u = self.predictive_law(evaluation, z, x, y_d, u_prev)
+            u = self.predictive_law(evaluation, z, x, y_d, u_prev, preview)
         else:
             u = self.law(evaluation, y_d, u_prev)  # u_prev: the applied u_{k-1}
         return StepResult(u, z, P, x, evaluation, info, lost, repaired, substituted)
@@ -644,8 +676,8 @@ class IDCCore:
             The state at step k (its P must be positive definite at k = 0).
         y : ndarray, shape (..., s)
             Measurement y_k; NaN or inf marks a lost sample.
-        y_d : ndarray, shape (..., s)
-            Reference y_d,k+1.
+        y_d : ndarray, shape (..., s), or (..., H, s) with ``preview``
+            Reference y_d,k+1 (with ``preview`` y_d,k+1 ... y_d,k+H).
 
         Returns
         -------
@@ -656,10 +688,15 @@ class IDCCore:
         P = state[1]  # P, or its factor S (SquareRootIDCState.S)
         if state.k == 0:
             check_initial_covariance(self.estimator.covariance(P), "DualIDCController")
+        y_d = np.asarray(y_d, dtype=float)
+        if self.preview:
+            check_reference_window(y_d, self.horizon, self.s, "IDCCore.advance")
         target, integral = y_d, {}
         if self.ki is not None:
-            integral = self._integrate(state, y, y_d)
-            target = y_d + self.ki * integral["integral"]  # shifted y_d,k+1
+            first = y_d[..., 0, :] if self.preview else y_d  # y_d,k+1
+            integral = self._integrate(state, y, first)
+            shift = self.ki * integral["integral"]  # the shifted y_d,k+1 (.. k+H)
+            target = y_d + (shift[..., None, :] if self.preview else shift)
         res = self.step(
             state.z,
             P,
@@ -801,6 +838,19 @@ class DualIDCController(PolicyIOSystem):
         weighs the predicted spread as in (6). For plants where u_k barely
         shows in y_{k+1}: sampled mechanical plants, non-minimum-phase
         plants (:func:`~dualadapt.study.check_one_step_gain` tells).
+    moves : int
+        Free inputs along the horizon, 1 .. ``horizon`` (ours; default 1,
+        the input held): the predictive law also chooses u_{k+1}, ...,
+        each of M held over its block of about H / M samples, Q2 weighing
+        each and Q_delta each change (:mod:`dualadapt.control.predictive`);
+        u_k alone is applied.
+    preview : bool
+        The predictive law reads the reference's next ``horizon`` samples
+        (ours; default False: y_d,k+1 held over the horizon). Natively
+        (:meth:`IDCCore.advance`, :func:`~dualadapt.run_closed_loop`,
+        which take them from the reference array) only: the python-control
+        system's inputs ``r[i]`` carry y_d,k+1 alone, and it is refused
+        there.
     Q1, Q2, Q3 : float or array_like, shape (s, s), optional
         Diagonal weighting matrices of (6); defaults Q1 = I, Q2 = 0.01 I. A
         real number c stands for c I, here and for R, Q_rho and P0.
@@ -933,6 +983,8 @@ class DualIDCController(PolicyIOSystem):
         mode: str = "dual",
         probe_horizon: int = DEFAULT_PROBE_HORIZON,
         horizon: int = 1,
+        moves: int = 1,
+        preview: bool = False,
         Q1=None,
         Q2=None,
         Q3=None,
@@ -975,6 +1027,11 @@ class DualIDCController(PolicyIOSystem):
         Q3m = q3_for_mode(mode, Q1, owner)
         probe_horizon = check_probe_horizon(probe_horizon, owner)
         horizon = check_horizon(horizon, owner)
+        moves = check_moves(moves, horizon, owner)
+        if not isinstance(preview, (bool, np.bool_)):
+            raise parameter_error(
+                "preview", owner, "be True or False", preview, TypeError
+            )
         self.mode = mode
         Q2 = preset.Q2 * np.eye(s) if Q2 is None else Q2
         Q3 = Q3m if Q3 is None else Q3
@@ -1010,6 +1067,8 @@ class DualIDCController(PolicyIOSystem):
             mode == "probing",
             probe_horizon,
             horizon,
+            moves,
+            bool(preview),
         )
         super().__init__(
             self.core,
@@ -1035,6 +1094,10 @@ class DualIDCController(PolicyIOSystem):
             mode = f"probing (H = {core.probe_horizon})"
         if core.horizon > 1:
             mode = f"{mode}, predictive over {core.horizon} samples"
+            if core.moves > 1:
+                mode = f"{mode} with {core.moves} moves"
+            if core.preview:
+                mode = f"{mode}, reference seen ahead"
         q_delta = core.q_delta
         return [
             f"s = {lay.s}, n = {reg.n}, p = {reg.p}, {lay.summary()}",

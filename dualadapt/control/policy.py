@@ -692,6 +692,15 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
         y, y_d : ndarray, shape (s,)
         """
         s = self._policy.s
+        if getattr(self._policy, "reference_window", None):
+            raise ValueError(
+                f"{type(self).__name__} '{self.name}' was built with "
+                "preview=True, which reads the reference's next H samples, "
+                "and its python-control inputs r[i] carry y_d,k+1 alone. Run "
+                "it natively (da.run_closed_loop, da.run_study, or "
+                "policy.advance with y_d of shape (..., H, s)), or build it "
+                "with preview=False."
+            )
         y, y_d = inputs[:s], inputs[s : 2 * s]
         if self.valid_input and not inputs[2 * s] >= 0.5:
             y = np.full(s, np.nan)  # the sample was lost

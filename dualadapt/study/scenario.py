@@ -173,6 +173,17 @@ class Scenario:
         test, where the horizon is 1 and the test's normalised one-step gain
         is within a factor of three of +-I on the diagonal
         (:func:`~dualadapt.study.problem_defaults`), else 0.
+    moves : int
+        Free inputs along the predictive law's horizon (ours; default 1:
+        the input held over it). A row that looks H samples ahead takes
+        min(moves, H): a scenario's fields are every row's settings, and
+        rows look ahead differently (one-step rows not at all).
+        :meth:`for_problem` sets 4 on a plant whose step response goes the
+        wrong way (:func:`~dualadapt.study.problem_defaults`).
+    preview : bool
+        The predictive law sees the reference's next ``horizon`` samples
+        (ours; default False: y_d,k+1 held over the horizon). The study's
+        reference is a known schedule, so the study can give them.
     """
 
     problem: Problem = PAPER_PROBLEM
@@ -200,6 +211,8 @@ class Scenario:
     y_bound: float | str | None = "auto"
     scales: SignalScales | None = None
     gain_prior: float = 0.0
+    moves: int = 1
+    preview: bool = False
 
     def __post_init__(self):
         owner = "Scenario"
@@ -216,6 +229,11 @@ class Scenario:
             check_probe_horizon(self.probe_horizon, owner)
         if self.horizon is not None:
             check_horizon(self.horizon, owner)
+        check_horizon(self.moves, owner, "moves")
+        if not isinstance(self.preview, (bool, np.bool_)):
+            raise parameter_error(
+                "preview", owner, "be True or False", self.preview, TypeError
+            )
         if self.q3_fraction is not None and not 0.0 <= self.q3_fraction <= 1.0:
             raise parameter_error(
                 "q3_fraction", owner, "satisfy 0 <= q3_fraction <= 1", self.q3_fraction
@@ -364,6 +382,8 @@ class Scenario:
             mode=self.mode,
             probe_horizon=self.probe_horizon or DEFAULT_PROBE_HORIZON,
             horizon=self.horizon or 1,
+            moves=min(self.moves, self.horizon or 1),
+            preview=bool(self.preview),
             Q1=Q1,
             Q2=Q2,
             Q3=Q3,

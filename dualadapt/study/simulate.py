@@ -222,6 +222,27 @@ def _plant_stepper(plant, controller, owner: str, **signals):
     return stepper
 
 
+def reference_windows(y_d: np.ndarray, window: int) -> np.ndarray:
+    """What a policy with a preview sees at each step: y_d,k+1 ... y_d,k+W.
+
+    Past the reference's end its last sample is held.
+
+    Parameters
+    ----------
+    y_d : ndarray, shape (s, T + 1)
+    window : int
+        W >= 1.
+
+    Returns
+    -------
+    ndarray, shape (T, W, s)
+        Row k: y_d,k+1 ... y_d,k+W.
+    """
+    T = y_d.shape[1] - 1
+    index = np.minimum(np.arange(T)[:, None] + 1 + np.arange(window), T)
+    return np.ascontiguousarray(y_d.T[index])
+
+
 def run_closed_loop(
     plant,
     controller: PolicyIOSystem,
@@ -249,7 +270,9 @@ def run_closed_loop(
     controller : PolicyIOSystem
         Any controller of the package (its ``policy`` is stepped).
     y_d : ndarray, shape (s, T + 1)
-        Reference y_d,0 ... y_d,T (the controller sees one sample ahead).
+        Reference y_d,0 ... y_d,T (the controller sees one sample ahead, or
+        with a preview, a policy's ``reference_window`` W, the next W,
+        the last held: :func:`reference_windows`).
     noise : ndarray, shape (..., s, T)
         Column k is e_{k+1}: the plant's ``e[i]`` input at step k, or, for a
         plant without noise inputs, output noise added to y_{k+1}.
@@ -301,10 +324,13 @@ def run_closed_loop(
     us = np.empty_like(ys)
     innovation = np.full_like(ys, np.nan)
     trace_P = np.full((*batch, n_steps), np.nan)
+    window = getattr(policy, "reference_window", None)
+    ahead = None if window is None else reference_windows(y_d, window)
     for k in range(n_steps):
         y = stepper.output(k, x, noise[..., k - 1] if k else None)  # y_k
         seen = y if lost is None else np.where(lost[..., k, None], np.nan, y)
-        u, state, diag = policy.advance(state, seen, y_d[:, k + 1])
+        r = y_d[:, k + 1] if ahead is None else ahead[k]
+        u, state, diag = policy.advance(state, seen, r)
         x = stepper.step(k, x, u, noise[..., k])  # x_{k+1}
         ys[..., k], us[..., k] = y, u
         if diag.trace_P is not None:

@@ -1,0 +1,214 @@
+"""Moves along the horizon and a reference seen ahead (the predictive law).
+
+On the integrator with unknown gain, y_{k+1} = y_k + b u_k with b ~
+N(b_hat, P), every rolled-out output is affine in the moves: y_{k+j} =
+y_k + b c_j with c_j = u_{k} + ... + u_{k+j-1}, so the expected cost of
+the module notes is a quadratic in the M moves whose minimiser is written
+here as a stacked least-squares problem (numpy's lstsq, not the package's
+normal equations), its blocks (H = 6, M = 3: inputs 0 0 1 1 2 2) written
+out by hand. The law's u_k is that minimiser's first move: Gauss-Newton's
+model is exact for affine outputs. With M = 1 and no preview the law is the
+held-input law to the bit; the preview's windows, the python-control
+refusal and the bad inputs are checked too.
+"""
+
+import control as ct
+import numpy as np
+import pytest
+
+import dualadapt as da
+from dualadapt.control.predictive import (
+    RecedingHorizon,
+    move_starts,
+    moves_solve,
+)
+from dualadapt.study.simulate import reference_windows
+
+ALPHA = 0.5
+
+
+def gain_core(estimator, H, M, preview, **kw):
+    """The integrator with unknown gain: f0 = y_k known, G~ = b one weight."""
+    basis = da.BasisApproximator(
+        lambda x: np.zeros((*np.shape(x)[:-1], 0)),
+        lambda x: np.ones((*np.shape(x)[:-1], 1)),
+        s=1,
+        n=1,
+        p=0,
+        n_f=0,
+        n_g=1,
+        name="gain",
+    )
+    return da.DualIDCController(
+        1, 1, 0, approximator=basis, estimator=estimator, horizon=H, moves=M,
+        preview=preview, f0=lambda x: x[..., :1], alpha=ALPHA, **kw,
+    ).core  # fmt: skip
+
+
+#: H = 6, M = 3: the move each input u_{k+i}, i = 0 .. 5, is (blocks of two)
+BLOCKS = np.array([0, 0, 1, 1, 2, 2])
+
+
+def closed_form_moves(estimator, b_hat, P_b, y, refs, u_prev, q1, q4, q2, qd):
+    """The minimising moves of J, from a stacked least-squares problem.
+
+    c_j = sum_{i < j} u_{k+i} = (T U)_j; the UT of the linear b u gives the
+    variance c_j^2 P, the EKF's H_j = u_{k+j-1} gives u_{k+j-1}^2 P.
+    """
+    H, M = BLOCKS.size, BLOCKS.max() + 1
+    hold = np.zeros((H, M))  # u_{k+i} = (hold U)_i
+    hold[np.arange(H), BLOCKS] = 1.0
+    T = np.tril(np.ones((H, H))) @ hold  # c_j, j = 1 .. H
+    spread = hold if estimator == "ekf" else T
+    D = np.eye(M) - np.eye(M, k=-1)  # u_m - u_{m-1}
+    rows = [np.sqrt(q1) * b_hat * T, np.sqrt(q4 * P_b) * spread]
+    rows += [np.sqrt(q2) * np.eye(M), np.sqrt(qd) * D]
+    rhs = [np.sqrt(q1) * (refs - y), np.zeros(H), np.zeros(M)]
+    rhs += [np.sqrt(qd) * np.r_[u_prev, np.zeros(M - 1)]]
+    U, *_ = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)
+    return U
+
+
+@pytest.mark.parametrize("estimator", ["ukf", "ekf", "srukf"])
+@pytest.mark.parametrize("preview", [False, True])
+def test_moves_law_is_the_closed_form_minimiser(estimator, preview):
+    b_hat, P_b, y, u_prev = 0.7, 0.4, 0.3, 0.2
+    H, M = BLOCKS.size, BLOCKS.max() + 1
+    core = gain_core(estimator, H, M, preview, Q_delta=0.1)
+    window = np.array([1.0, 1.0, 0.4, -0.5, -0.5, 0.9])  # y_d,k+1 .. y_d,k+6
+    refs = window if preview else np.full(H, window[0])
+    z, x, P = np.array([b_hat]), np.array([y]), np.array([[P_b]])
+    kept = np.sqrt(P) if estimator == "srukf" else P
+    ev, _, _ = core.evaluate(z, kept, x)
+    u = core.predictive_law(
+        ev, z, x, window[:1], np.array([u_prev]), window[:, None] if preview else None
+    )
+    U = closed_form_moves(estimator, b_hat, P_b, y, refs, u_prev, 1.0, 0.3, 0.01, 0.1)
+    assert abs(U[1] - U[0]) > 0.05  # the moves differ: the test can tell
+    np.testing.assert_allclose(u, U[:1], rtol=1e-6, atol=1e-9)
+
+
+def test_move_blocks_are_as_documented():
+    np.testing.assert_array_equal(move_starts(6, 3), [0, 2, 4])
+    np.testing.assert_array_equal(move_starts(60, 4), [0, 15, 30, 45])
+    np.testing.assert_array_equal(move_starts(45, 4), [0, 11, 22, 33])
+    np.testing.assert_array_equal(move_starts(5, 1), [0])
+    np.testing.assert_array_equal(move_starts(3, 3), [0, 1, 2])
+
+
+def test_moves_solve_with_one_move_is_idc_solve(rng):
+    s, H = 2, 4
+    G = rng.normal(size=(3, H * s, s))
+    f = rng.normal(size=(3, H * s))
+    A = rng.normal(size=(3, s, s))
+    N = A @ A.swapaxes(-1, -2)
+    kappa = rng.normal(size=(3, s))
+    Y = rng.normal(size=(3, H * s))
+    q1, q2, qd = np.full(H * s, 1.3), np.array([0.02, 0.05]), np.array([0.1, 0.3])
+    u_prev = rng.normal(size=(3, s))
+    terms = da.control.idc.LawTerms(f, G, N, kappa)
+    want = da.idc_solve(f, G, Y, q1, q2, N, kappa, q_delta=qd, u_prev=u_prev)
+    got = moves_solve(terms, Y, q1, q2, qd, u_prev, 1)
+    np.testing.assert_allclose(got, want, rtol=1e-10)
+
+
+def test_one_move_without_preview_is_the_held_law_to_the_bit(rng):
+    """moves=1, preview=False are today's law; a preview of one sample is
+    the reference held."""
+    held = da.DualIDCController(2, 1, 0, horizon=4, u_max=2.0, Q_delta=0.01)
+    seen = da.DualIDCController(2, 1, 0, horizon=4, u_max=2.0, Q_delta=0.01, moves=1)
+    a, b = held.core, seen.core
+    sa, sb = a.initial_state((), rng=3), b.initial_state((), rng=3)
+    for _ in range(4):
+        y, r = rng.normal(0.0, 0.3, (2, 2))
+        ua, sa, _ = a.advance(sa, y, r)
+        ub, sb, _ = b.advance(sb, y, r)
+        np.testing.assert_array_equal(ua, ub)
+    law = RecedingHorizon(4)
+    args = (a, sa.evaluation, sa.z, sa.x_prev)
+    r = rng.normal(0.0, 0.3, 2)
+    u_held = law.control(*args, r, sa.u_prev, sa.u_prev)
+    u_one = law.control(*args, r, sa.u_prev, sa.u_prev, preview=r[None, :])
+    np.testing.assert_allclose(u_one, u_held, rtol=1e-12, atol=1e-14)
+
+
+def test_the_study_loop_gives_the_policy_the_windows():
+    y_d = np.arange(2 * 6, dtype=float).reshape(2, 6)  # y_d,0 .. y_d,5
+    w = reference_windows(y_d, 3)
+    assert w.shape == (5, 3, 2)
+    np.testing.assert_array_equal(w[0], y_d[:, 1:4].T)  # y_d,1 .. y_d,3
+    np.testing.assert_array_equal(w[3], y_d[:, [4, 5, 5]].T)  # the last held
+    np.testing.assert_array_equal(w[4], y_d[:, [5, 5, 5]].T)
+
+
+@pytest.mark.parametrize("estimator", ["ukf", "ekf"])
+def test_preview_changes_u_only_where_the_reference_changes_ahead(estimator):
+    """On a constant reference the preview is the held reference (the same
+    u); on a step two samples ahead it differs before the step."""
+    plant = da.paper_plant()
+    kw = dict(horizon=4, moves=2, u_max=3.0, estimator=estimator, dt=0.02)
+    seen = da.DualIDCController(2, 1, 0, preview=True, **kw)
+    held = da.DualIDCController(2, 1, 0, **kw)
+    noise = np.random.default_rng(0).normal(0.0, 0.03, (2, 2, 12))
+    flat = np.full((2, 13), 0.5)
+    step = flat.copy()
+    step[:, 8:] = -0.5
+    runs = {
+        (c, name): da.run_closed_loop(plant, ctrl, ref, noise, rng=[0, 1]).u
+        for c, ctrl in (("seen", seen), ("held", held))
+        for name, ref in (("flat", flat), ("step", step))
+    }
+    np.testing.assert_allclose(
+        runs["seen", "flat"], runs["held", "flat"], rtol=1e-9, atol=1e-12
+    )
+    # u_4 sees y_d,5 .. y_d,8, the step at 8: the held reference does not
+    np.testing.assert_allclose(
+        runs["seen", "step"][..., :4], runs["held", "step"][..., :4], atol=1e-12
+    )
+    assert (
+        np.abs(runs["seen", "step"][..., 4] - runs["held", "step"][..., 4]).max() > 1e-3
+    )
+
+
+def test_batched_moves_and_preview_equal_each_trial_alone(rng):
+    core = da.DualIDCController(
+        2, 1, 0, estimator="ekf", horizon=5, moves=3, preview=True, u_max=2.0
+    ).core
+    z0 = core.initial_weights((3,), rng=[0, 1, 2])
+    batch = core.initial_state(z0=z0)
+    alone = [core.initial_state(z0=z0[t]) for t in range(3)]
+    for _ in range(4):
+        y = rng.normal(0.0, 0.3, (3, 2))
+        window = rng.normal(0.0, 0.3, (3, 5, 2))
+        u, batch, _ = core.advance(batch, y, window)
+        for t in range(3):
+            u_t, alone[t], _ = core.advance(alone[t], y[t], window[t])
+            np.testing.assert_allclose(u[t], u_t, rtol=1e-12, atol=1e-12)
+
+
+def test_python_control_refuses_a_preview_and_says_why():
+    ctrl = da.DualIDCController(2, 1, 0, horizon=3, preview=True, dt=0.02, name="c")
+    x0 = ctrl.initial_state(rng=0)
+    with pytest.raises(ValueError, match="preview=True.*Run it natively"):
+        ct.input_output_response(ctrl, [0.0, 0.02], np.zeros((4, 2)), x0)
+
+
+def test_bad_moves_and_preview_are_named():
+    with pytest.raises(
+        ValueError,
+        match="'moves' parameter of DualIDCController.*at most the horizon H = 3",
+    ):
+        da.DualIDCController(2, 1, 0, horizon=3, moves=4)
+    with pytest.raises(TypeError, match="'moves' parameter"):
+        da.DualIDCController(2, 1, 0, horizon=3, moves=0)
+    with pytest.raises(TypeError, match="'preview' parameter"):
+        da.DualIDCController(2, 1, 0, horizon=3, preview=1)
+    with pytest.raises(TypeError, match="'moves' parameter of Scenario"):
+        da.Scenario(horizon=2, moves=0)
+    # a scenario's moves are capped at each row's horizon, as documented
+    assert da.Scenario(horizon=2, moves=3).controller().core.moves == 2
+    assert da.Scenario(moves=3).controller().core.moves == 1
+    core = da.DualIDCController(2, 1, 0, horizon=3, preview=True).core
+    state = core.initial_state((), rng=0)
+    with pytest.raises(ct.ControlDimension, match=r"expected \(\.\.\., 3, 2\)"):
+        core.advance(state, np.zeros(2), np.zeros(2))
