@@ -281,3 +281,30 @@ def test_predictive_rows_are_the_probing_rows_where_H_is_1(name):
             == predictive_controller(scenario, "ukf", H).layout.n_weights
         )
         assert getattr(row.layout, "inner", row.layout).name == "ARX + MLP"
+
+
+def test_wrong_way_plants_get_moves_and_their_input_penalty():
+    """The fitted defaults' moves (docs/reproduction.md, "Moves along the
+    horizon"): the hand-made wrong-way plant above (sign change at j = 5)
+    and the tank at P+ get WRONG_WAY_MOVES moves (at most H) and q2 =
+    WRONG_WAY_Q2; the minimum-phase plants of the library get neither."""
+    from dualadapt.study.defaults import WRONG_WAY_MOVES, WRONG_WAY_Q2
+    from dualadapt.study.horizon import wrong_way_sample
+
+    pr = problem(wrong_way_plant, p=1)
+    assert wrong_way_sample(held_step_response(pr, n_samples=100)) == 5
+    fitted = da.study.problem_defaults(pr)
+    assert (fitted["horizon"], fitted["moves"], fitted["q2"]) == (5, 4, WRONG_WAY_Q2)
+    tank = da.Scenario.for_problem(PROBLEMS["quadruple-tank-non-min-phase"])
+    assert (tank.moves, tank.q2) == (WRONG_WAY_MOVES, WRONG_WAY_Q2) == (4, 1.0)
+    assert tank.controller().core.moves == 4
+    assert tank.with_(horizon=3).controller().core.moves == 3  # capped at H
+    for name in PROBLEMS:
+        if name != "quadruple-tank-non-min-phase":
+            assert "moves" not in da.study.problem_defaults(PROBLEMS[name]), name
+            assert da.Scenario.for_problem(PROBLEMS[name]).moves == 1
+    # the tank at P- keeps the q2 its problem states
+    assert da.Scenario.for_problem(PROBLEMS["quadruple-tank-min-phase"]).q2 == 0.003
+    # a response that keeps its sign has no wrong-way sample
+    lag = problem(lag_plant)
+    assert wrong_way_sample(held_step_response(lag, n_samples=50)) is None

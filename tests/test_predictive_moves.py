@@ -212,3 +212,44 @@ def test_bad_moves_and_preview_are_named():
     state = core.initial_state((), rng=0)
     with pytest.raises(ct.ControlDimension, match=r"expected \(\.\.\., 3, 2\)"):
         core.advance(state, np.zeros(2), np.zeros(2))
+
+
+@pytest.mark.parametrize("estimator", ["ukf", "ekf"])
+@pytest.mark.parametrize("preview", [False, True])
+def test_probing_tail_with_moves_is_the_transcribed_tail_in_u_k(estimator, preview):
+    """The tail the probing law adds (steps 3 .. H) with the later moves held
+    at the law's solution: on the integrator with unknown gain it is, in
+    u_k, the transcribed cost of those steps up to a constant (exact: the
+    outputs are affine in the moves), read against y_d,k+1 held as the
+    probing law reads it."""
+    from dualadapt.control.probing import quadratic_cost
+
+    b_hat, P_b, y, u_prev = 0.7, 0.4, 0.3, 0.2
+    H, M = BLOCKS.size, BLOCKS.max() + 1
+    core = gain_core(estimator, H, M, preview, Q_delta=0.1)
+    window = np.array([1.0, 1.0, 0.4, -0.5, -0.5, 0.9])
+    refs = window if preview else np.full(H, window[0])
+    z, x, P = np.array([b_hat]), np.array([y]), np.array([[P_b]])
+    ev, _, _ = core.evaluate(z, P, x)
+    u0, tail = core.predictor.control(
+        core, ev, z, x, window[:1], np.array([u_prev]), np.array([u_prev]), 2,
+        window[:, None] if preview else None,
+    )  # fmt: skip
+    U = closed_form_moves(estimator, b_hat, P_b, y, refs, u_prev, 1.0, 0.3, 0.01, 0.1)
+    cand = np.array([[-1.0], [0.0], [0.5], [2.0]])
+    y_tail = np.tile(window[:1], H - 2)
+    got = quadratic_cost(tail, cand, y_tail, np.ones(H - 2), np.zeros(1))
+    hold = np.zeros((H, M))
+    hold[np.arange(H), BLOCKS] = 1.0
+    inputs = hold @ U  # u_{k+i}, with u_k varied below
+    want = []
+    for c in cand[:, 0]:
+        u = inputs.copy()
+        u[BLOCKS == 0] = c
+        cum = np.cumsum(u)  # c_j, j = 1 .. H
+        spread = u if estimator == "ekf" else cum
+        J = (refs - y - b_hat * cum) ** 2 + 0.3 * P_b * spread**2
+        want.append(J[2:].sum())
+    want = np.array(want)
+    np.testing.assert_allclose(u0, U[:1], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(got - got[1], want - want[1], rtol=1e-6, atol=1e-9)

@@ -348,6 +348,12 @@ def quadruple_tank_reference(
 
 
 def _tank_problem(phase: str, name: str, label: str, notes: str) -> Problem:
+    # tuned in notebook 05 on seeds the reported studies do not use:
+    # Q2 = 0.01 I leaves a tracking offset at the +-0.4 V needed to hold
+    # +-1 cm; P0 = I makes the learning transient 3-4x costlier. At P+ the
+    # fitted defaults' q2 for a wrong-way plant applies instead (its law
+    # moves along the horizon: dualadapt.study.problem_defaults)
+    settings = (("q2", 0.003), ("p0", 0.1)) if phase == "min-phase" else (("p0", 0.1),)
     return Problem(
         name=name,
         plant=quadruple_tank_plant,
@@ -362,10 +368,7 @@ def _tank_problem(phase: str, name: str, label: str, notes: str) -> Problem:
         source=_SOURCE + label,
         x0=tuple(float(h) for h in equilibrium_levels(phase)),
         params=(("phase", phase),),
-        # tuned in notebook 05 on seeds the reported studies do not use:
-        # Q2 = 0.01 I leaves a tracking offset at the +-0.4 V needed to hold
-        # +-1 cm; P0 = I makes the learning transient 3-4x costlier
-        settings=(("q2", 0.003), ("p0", 0.1)),
+        settings=settings,
         notes=notes,
     )
 

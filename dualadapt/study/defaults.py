@@ -21,6 +21,14 @@ derives the scale-dependent settings from what a problem states:
 - **the model**: the paper's MLPs plus an affine ARX part
   (:func:`~dualadapt.model.composite.linear_residual_approximator`), which
   learns a near-linear plant at the rate of RLS;
+- **moves, on a plant that answers the wrong way** (the step test's
+  det S_j changes sign: a zero outside the unit circle, the quadruple tank
+  at P+): the predictive law chooses ``WRONG_WAY_MOVES`` inputs along its
+  horizon instead of holding one, with the input penalty
+  q2 = ``WRONG_WAY_Q2`` per move (one normalised unit of a move weighs as
+  much as a normalised error of one in one sample). A held input over the
+  long horizon such a plant needs is either sluggish or, with a small Q2,
+  unstable (docs/reproduction.md, "Moves along the horizon");
 - **the noise**: R is the problem's noise variance, or where the problem
   states none, (1e-3 s_y)^2.
 - **the gain prior** (``gain_prior`` of
@@ -58,11 +66,14 @@ from .horizon import (
     held_step_response,
     horizon_from_response,
     step_amplitude,
+    wrong_way_sample,
 )
 from .problem import Problem
 
 __all__ = [
     "FITTED_APPROXIMATOR",
+    "WRONG_WAY_MOVES",
+    "WRONG_WAY_Q2",
     "normalised_gain_diagonal",
     "predictive_regressor",
     "problem_defaults",
@@ -175,6 +186,13 @@ def _scales(problem: Problem, centre, half, S_H) -> SignalScales:
     return SignalScales(centre, half, u_scale)
 
 
+#: Free inputs along the horizon on a plant that answers the wrong way
+#: (chosen on seed 1000: docs/reproduction.md, "Moves along the horizon").
+WRONG_WAY_MOVES = 4
+
+#: The input penalty q2 per move there (the same study).
+WRONG_WAY_Q2 = 1.0
+
 #: The gain prior's test: the step test's normalised one-step gain is at
 #: least this on every channel's diagonal (B_0 within a factor of three of
 #: it; chosen on seed 1000: docs/reproduction.md).
@@ -183,13 +201,14 @@ GAIN_PRIOR_MATCH = 1.0 / 3.0
 
 @lru_cache(maxsize=128)
 def _fitted(problem: Problem, dt: float) -> tuple:
-    """(scales, H, gain prior) of a problem at dt from one held-step response
-    of the plant; for a plant whose signals do not map (a study refuses it
-    with its own message) the reference's scales, 1 and 0."""
+    """(scales, H, gain prior, wrong way) of a problem at dt from one
+    held-step response of the plant; for a plant whose signals do not map
+    (a study refuses it with its own message) the reference's scales, 1, 0
+    and False."""
     try:
         plant_signals(problem.make_plant(dt), problem.s, _OWNER, **problem.signals)
     except (ValueError, TypeError):
-        return _scales(problem, *_reference_range(problem, dt), None), 1, 0.0
+        return _scales(problem, *_reference_range(problem, dt), None), 1, 0.0, False
     a = step_amplitude(problem)
     centre, half = _reference_range(problem, dt)
     y_range = float(2.0 * np.max(half))
@@ -203,7 +222,7 @@ def _fitted(problem: Problem, dt: float) -> tuple:
             "u_k shows in y_{k+1}).",
             stacklevel=4,
         )
-        return problem_scales(problem, dt, horizon=1), 1, 0.0
+        return problem_scales(problem, dt, horizon=1), 1, 0.0, False
     H = horizon_from_response(S, a, y_range=y_range)
     scales = _scales(problem, centre, half, S[H - 1])
     dead = np.flatnonzero(~np.any(S != 0.0, axis=(0, 1)))  # inputs that move nothing
@@ -217,7 +236,8 @@ def _fitted(problem: Problem, dt: float) -> tuple:
             "you know of the gain, or use Scenario.for_problem(..., fit=False).",
             stacklevel=4,
         )
-    return scales, H, _gain_prior(scales, S[0]) if H == 1 else 0.0
+    wrong_way = wrong_way_sample(S) is not None
+    return scales, H, _gain_prior(scales, S[0]) if H == 1 else 0.0, wrong_way
 
 
 def normalised_gain_diagonal(scales: SignalScales, S_1: np.ndarray) -> np.ndarray:
@@ -262,20 +282,25 @@ def problem_defaults(problem: Problem, dt: float | None = None) -> dict:
     Returns
     -------
     dict
-        ``scales``, ``horizon``, ``approximator``, ``r`` and ``gain_prior``.
+        ``scales``, ``horizon``, ``approximator``, ``r`` and ``gain_prior``;
+        on a plant that answers the wrong way also ``moves`` and ``q2``.
     """
     dt = problem.dt if dt is None else float(dt)
-    scales, H, gain_prior = _fitted(problem, dt)
+    scales, H, gain_prior, wrong_way = _fitted(problem, dt)
     r = problem.noise_var
     if not r > 0:
         r = float(np.min(NOISE_FLOOR * scales.y_scale) ** 2)
-    return {
+    fitted = {
         "scales": scales,
         "horizon": H,
         "approximator": FITTED_APPROXIMATOR,
         "r": r,
         "gain_prior": gain_prior,
     }
+    if wrong_way and H > 1:
+        fitted["moves"] = min(WRONG_WAY_MOVES, H)
+        fitted["q2"] = WRONG_WAY_Q2
+    return fitted
 
 
 @lru_cache(maxsize=128)

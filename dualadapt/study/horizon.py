@@ -42,6 +42,7 @@ __all__ = [
     "horizon_for_problem",
     "horizon_from_response",
     "step_amplitude",
+    "wrong_way_sample",
 ]
 
 _OWNER = "horizon_for_problem"
@@ -222,7 +223,27 @@ def horizon_from_response(
             per_sample = r_i / j[: r_i.size]
             first = np.argmax(per_sample >= fraction * per_sample.max())
             horizons.append(int(first) + 1)
+    settled = wrong_way_sample(S)
+    if settled is not None:
+        horizons.append(settled)
+    return int(min(max(horizons), max_horizon))
+
+
+def wrong_way_sample(S: np.ndarray) -> int | None:
+    """The first j at which det S_j has its final sign, on a plant whose
+    held-step response goes the wrong way first (module notes); else None.
+
+    Parameters
+    ----------
+    S : ndarray, shape (window, s, s)
+        :func:`held_step_response`.
+
+    Returns
+    -------
+    int or None
+        1 <= j <= window where det S_1 and det S_window differ in sign.
+    """
     sign = np.sign(np.linalg.det(S))  # for s = 1, the response itself
     if sign[0] != 0 and sign[-1] != 0 and sign[0] != sign[-1]:  # wrong way
-        horizons.append(int(np.argmax(sign == sign[-1])) + 1)
-    return int(min(max(horizons), max_horizon))
+        return int(np.argmax(sign == sign[-1])) + 1
+    return None
