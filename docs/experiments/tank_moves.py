@@ -12,14 +12,20 @@ This runs, on the held-out trials of seed 0 (docs/benchmarks.md):
   q2 = 1 and at q2 = 0.003 (the minimum-phase tank's, which the P+ tank
   had before);
 - optionally (``--ukf``) ``UKF-Predictive`` on its defaults: its 45-step
-  rollouts of 255 sigma points for 9 candidates cost about 2 minutes per
-  trial on one core.
+  rollouts of 255 sigma points for 9 candidates cost about 4 minutes per
+  trial on one core;
+- optionally (``--settings FILE --tuned ROWS``) rows tuned by ``dualadapt
+  tune`` (their settings file), e.g. MRAC tuned at budget 24 as in
+  docs/benchmarks.md ("The same at budget 24").
+
+``--out FILE.npz`` keeps every row's per-trial costs.
 
 Prints each row's median cost C, its median rms error over the reference's
 rms, its diverged trials, the median cost of doing nothing (u = 0, the
 same noise), and the paired test of ``EKF-Predictive`` against each row.
 
     python docs/experiments/tank_moves.py [--trials 100] [--seed 0] [--ukf]
+        [--settings FILE --tuned MRAC] [--out costs.npz]
 """
 
 from __future__ import annotations
@@ -58,6 +64,9 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--ukf", action="store_true", help="also UKF-Predictive")
+    parser.add_argument("--settings", help="a settings file of dualadapt tune")
+    parser.add_argument("--tuned", default="", help="rows to run on --settings")
+    parser.add_argument("--out", help="an .npz file for the per-trial costs")
     args = parser.parse_args(argv)
     problem = PROBLEMS[PROBLEM]
     base = da.Scenario.for_problem(problem)
@@ -77,6 +86,8 @@ def main(argv=None) -> None:
     ]
     if args.ukf:
         runs.append(("defaults", base, ["UKF-Predictive"]))
+    if args.settings and args.tuned:
+        runs.append(("tuned", base, args.tuned.split(",")))
     nothing = doing_nothing(problem, base, args.trials, args.seed)
     energy = float((base.reference()[:, : problem.n_steps] ** 2).sum())
     print(
@@ -95,6 +106,7 @@ def main(argv=None) -> None:
             seed=args.seed,
             jobs=args.jobs,
             chunk=max(1, args.trials // args.jobs),
+            settings=args.settings if label == "tuned" else None,
         )
         seconds = time.perf_counter() - t0
         for r in rows:
@@ -121,6 +133,10 @@ def main(argv=None) -> None:
         )
     below = float(np.mean(costs[ours] < nothing))
     print(f"- u = 0: lower in {100 * below:.0f}% of trials")
+    if args.out:
+        arrays = {f"{k[0]}|{k[1]}": v for k, v in costs.items()}
+        arrays.update({f"diverged {k[0]}|{k[1]}": v for k, v in diverged.items()})
+        np.savez(args.out, nothing=nothing, **arrays)
 
 
 if __name__ == "__main__":

@@ -21,11 +21,13 @@ law. The reference y_d,j is y_d,k+1 held over the horizon, or with a
 **preview** (a policy given the reference's next samples, a known
 schedule) y_d,k+j, its last sample held past the preview's end. With
 H = 1 the cost is (14) and the law is (11) (or its EKF analogue) to the
-bit. Block m starts at sample round(m H / M) (:func:`move_starts`), and
-u_k = u^(0) is applied.
+bit. Block m starts at sample floor(m H / M)
+(``move_starts``), and u_k = u^(0) is
+applied.
 
 The prediction rolls the learnt model forward, the regressor evolving
-along the prediction, y_{k+j} entering x_{k+j} and u held:
+along the prediction, y_{k+j} entering x_{k+j} and each move held over
+its block:
 
 - **UKF and SR-UKF**: every sigma point Z_i of the weights is rolled
   out (each with its own regressor), and the mean and spread of
@@ -44,9 +46,10 @@ output Jacobian H_j(u) along each candidate's own path, which makes J a
 quadratic of the form (14) with the H steps stacked as H s outputs; its
 minimiser is (11) for the stacked terms (:func:`~dualadapt.idc_solve`;
 with M > 1 the same normal equations with Q2 on every move and Q_Delta
-on consecutive moves, :func:`moves_solve`), bounded by u_max. A step
-that raises J is halved back towards the best point; the best point seen
-is applied. docs/reproduction.md ("The
+on consecutive moves,
+``moves_solve``), bounded by u_max. A
+step that raises J is halved back towards the best point; the best point
+seen is applied. docs/reproduction.md ("The
 predictive law") derives it and states what it costs.
 """
 
@@ -246,7 +249,7 @@ class _SigmaHorizon:
 
         Returns a list of H arrays of shape (..., C, 2N + 1, s) (nominal
         model included) for candidate moves u (..., C, M, s), move m held
-        over its block (:func:`move_starts`).
+        over its block (``move_starts``).
         """
         core, ev = self.core, self.ev
         nominal = core.estimator.nominal
@@ -546,7 +549,7 @@ class RecedingHorizon:
 
     @staticmethod
     def _solve(core, terms, Y, H, u_prev, moves=1):
-        """(11) for the stacked terms of H steps (or :func:`moves_solve`
+        """(11) for the stacked terms of H steps (or ``moves_solve``
         for M > 1 moves), bounded; ``Y`` the stacked reference (..., H s)."""
         if moves > 1:
             u = moves_solve(

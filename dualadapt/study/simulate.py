@@ -32,6 +32,7 @@ __all__ = [
     "closed_loop",
     "draw_trial_inputs",
     "figure2_trials",
+    "reference_windows",
     "run_closed_loop",
     "scenario_inputs",
     "simulate",
@@ -272,7 +273,8 @@ def run_closed_loop(
     y_d : ndarray, shape (s, T + 1)
         Reference y_d,0 ... y_d,T (the controller sees one sample ahead, or
         with a preview, a policy's ``reference_window`` W, the next W,
-        the last held: :func:`reference_windows`).
+        the last held:
+        ``reference_windows``).
     noise : ndarray, shape (..., s, T)
         Column k is e_{k+1}: the plant's ``e[i]`` input at step k, or, for a
         plant without noise inputs, output noise added to y_{k+1}.
