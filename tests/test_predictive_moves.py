@@ -253,3 +253,25 @@ def test_probing_tail_with_moves_is_the_transcribed_tail_in_u_k(estimator, previ
     want = np.array(want)
     np.testing.assert_allclose(u0, U[:1], rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(got - got[1], want - want[1], rtol=1e-6, atol=1e-9)
+
+
+def test_online_controller_takes_the_preview_and_gives_the_studys_u():
+    """OnlineController.step with r the next H samples, shape (H, s), gives
+    run_closed_loop's u on the same plant, noise and weights; r of shape
+    (s,) is refused with the expected shape."""
+    plant = da.paper_plant()
+    ctrl = da.DualIDCController(
+        2, 1, 0, horizon=4, moves=2, preview=True, u_max=3.0, estimator="ekf"
+    )
+    T = 8
+    y_d = np.vstack([np.sin(0.7 * np.arange(T + 1)), 0.3 * np.ones(T + 1)])
+    noise = np.random.default_rng(2).normal(0.0, 0.02, (2, T))
+    z0 = ctrl.initial_weights(rng=4)
+    trial = da.run_closed_loop(plant, ctrl, y_d, noise, z0=z0)
+    oc = da.OnlineController(ctrl, z0=z0)
+    windows = reference_windows(y_d, 4)
+    for k in range(T):
+        u = oc.step(trial.y[:, k], windows[k])
+        np.testing.assert_allclose(u, trial.u[:, k], rtol=1e-10, atol=1e-12)
+    with pytest.raises(ct.ControlDimension, match=r"expected \(4, 2\)"):
+        oc.step(trial.y[:, 0], y_d[:, 1])

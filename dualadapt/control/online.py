@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_vector, parameter_error
+from .._validation import check_vector, dimension_error, parameter_error
 from .policy import PolicyIOSystem, check_controller, replace_applied_input
 
 __all__ = ["OnlineController"]
@@ -100,7 +100,10 @@ class OnlineController:
             (:mod:`dualadapt.control.lost_samples`: its prediction stands
             in for y_k, no correction learns from it).
         r : array_like, shape (s,), or float (s = 1)
-            The reference one step ahead, y_d,k+1.
+            The reference one step ahead, y_d,k+1; for a controller with
+            a preview (``policy.reference_window`` H, a
+            ``DualIDCController(preview=True)``), the next H samples
+            y_d,k+1 ... y_d,k+H, shape (H, s).
         u_applied : array_like, shape (s,), float (s = 1) or None
             The input the plant really got over the last interval, from
             sample k - 1 to k: the applied u_{k-1}, the one that produced
@@ -148,7 +151,13 @@ class OnlineController:
         """
         owner = "OnlineController.step"
         y = self._lost if y is None else self._vector(y, "y")
-        r = self._vector(r, "r")
+        window = getattr(self._policy, "reference_window", None)
+        if window:
+            r = np.asarray(r, dtype=float)
+            if r.shape != (window, self._s):
+                raise dimension_error("r", owner, (window, self._s), r.shape)
+        else:
+            r = self._vector(r, "r")
         if not np.isfinite(r).all():
             raise parameter_error("r", owner, "be finite", r)
         state = self._state
