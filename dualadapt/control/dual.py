@@ -847,10 +847,11 @@ class DualIDCController(PolicyIOSystem):
     preview : bool
         The predictive law reads the reference's next ``horizon`` samples
         (ours; default False: y_d,k+1 held over the horizon). Natively
-        (:meth:`IDCCore.advance`, :func:`~dualadapt.run_closed_loop`,
-        which take them from the reference array) only: the python-control
-        system's inputs ``r[i]`` carry y_d,k+1 alone, and it is refused
-        there.
+        only: :meth:`IDCCore.advance` and
+        :meth:`~dualadapt.OnlineController.step` take them as an array of
+        shape (H, s), :func:`~dualadapt.run_closed_loop` (and so every
+        study) from the reference array. The python-control system's
+        inputs ``r[i]`` carry y_d,k+1 alone, and it refuses to run.
     Q1, Q2, Q3 : float or array_like, shape (s, s), optional
         Diagonal weighting matrices of (6); defaults Q1 = I, Q2 = 0.01 I. A
         real number c stands for c I, here and for R, Q_rho and P0.
