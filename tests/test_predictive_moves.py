@@ -112,23 +112,50 @@ def test_moves_solve_with_one_move_is_idc_solve(rng):
     np.testing.assert_allclose(got, want, rtol=1e-10)
 
 
-def test_one_move_without_preview_is_the_held_law_to_the_bit(rng):
-    """moves=1, preview=False are today's law; a preview of one sample is
-    the reference held."""
-    held = da.DualIDCController(2, 1, 0, horizon=4, u_max=2.0, Q_delta=0.01)
-    seen = da.DualIDCController(2, 1, 0, horizon=4, u_max=2.0, Q_delta=0.01, moves=1)
-    a, b = held.core, seen.core
-    sa, sb = a.initial_state((), rng=3), b.initial_state((), rng=3)
-    for _ in range(4):
-        y, r = rng.normal(0.0, 0.3, (2, 2))
-        ua, sa, _ = a.advance(sa, y, r)
-        ub, sb, _ = b.advance(sb, y, r)
-        np.testing.assert_array_equal(ua, ub)
+#: u_0 .. u_3 of the EKF law at H = 4 (dual, then probing), inputs below,
+#: from the held-input law at commit 1db005c, before moves and the preview
+HELD_BEFORE = np.array(
+    [
+        [-0.10945324518594883, -0.03563529008545954],
+        [-0.09225951368821349, -0.0210034583989518],
+        [-0.09136678305800285, -0.04475447948896256],
+        [-0.05333998801768055, -0.059505553760873],
+        [-0.03054679669930148, -0.01040242543303634],
+        [-0.02067421713049356, -0.005445640576084],
+        [-0.02176291799743379, -0.00662005895026326],
+        [-0.01380806715684564, 0.01099839594482754],
+    ]
+)
+
+
+def test_one_move_without_preview_is_the_held_law_of_before():
+    """moves=1 and no preview give the held-input law's u as it was before
+    the moves (values of commit 1db005c; the EKF's, which agree across
+    BLAS kernels to 1e-12), in the dual and the probing mode."""
+    rng = np.random.default_rng(11)
+    ys, rs = rng.normal(0.0, 0.3, (2, 4, 2))
+    got = []
+    for mode in ("dual", "probing"):
+        core = da.DualIDCController(
+            2, 1, 0, estimator="ekf", mode=mode, horizon=4, u_max=2.0, Q_delta=0.01
+        ).core
+        state = core.initial_state((), rng=3)
+        for k in range(4):
+            u, state, _ = core.advance(state, ys[k], rs[k])
+            got.append(u)
+    np.testing.assert_allclose(got, HELD_BEFORE, rtol=1e-9, atol=1e-12)
+
+
+def test_a_one_sample_preview_is_the_held_reference(rng):
+    core = da.DualIDCController(2, 1, 0, horizon=4, u_max=2.0, Q_delta=0.01).core
+    state = core.initial_state((), rng=3)
+    for _ in range(3):
+        _, state, _ = core.advance(state, *rng.normal(0.0, 0.3, (2, 2)))
     law = RecedingHorizon(4)
-    args = (a, sa.evaluation, sa.z, sa.x_prev)
+    args = (core, state.evaluation, state.z, state.x_prev)
     r = rng.normal(0.0, 0.3, 2)
-    u_held = law.control(*args, r, sa.u_prev, sa.u_prev)
-    u_one = law.control(*args, r, sa.u_prev, sa.u_prev, preview=r[None, :])
+    u_held = law.control(*args, r, state.u_prev, state.u_prev)
+    u_one = law.control(*args, r, state.u_prev, state.u_prev, preview=r[None, :])
     np.testing.assert_allclose(u_one, u_held, rtol=1e-12, atol=1e-14)
 
 
@@ -221,7 +248,9 @@ def test_probing_tail_with_moves_is_the_transcribed_tail_in_u_k(estimator, previ
     at the law's solution: on the integrator with unknown gain it is, in
     u_k, the transcribed cost of those steps up to a constant (exact: the
     outputs are affine in the moves), read against y_d,k+1 held as the
-    probing law reads it."""
+    probing law reads it, plus the change from u_k to the second move,
+    (u^(1) - u_k)' Q_Delta (u^(1) - u_k), which the probing law's own cost
+    does not hold."""
     from dualadapt.control.probing import quadratic_cost
 
     b_hat, P_b, y, u_prev = 0.7, 0.4, 0.3, 0.2
@@ -249,7 +278,7 @@ def test_probing_tail_with_moves_is_the_transcribed_tail_in_u_k(estimator, previ
         cum = np.cumsum(u)  # c_j, j = 1 .. H
         spread = u if estimator == "ekf" else cum
         J = (refs - y - b_hat * cum) ** 2 + 0.3 * P_b * spread**2
-        want.append(J[2:].sum())
+        want.append(J[2:].sum() + 0.1 * (U[1] - c) ** 2)  # and Q_Delta to u^(1)
     want = np.array(want)
     np.testing.assert_allclose(u0, U[:1], rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(got - got[1], want - want[1], rtol=1e-6, atol=1e-9)
@@ -275,3 +304,44 @@ def test_online_controller_takes_the_preview_and_gives_the_studys_u():
         np.testing.assert_allclose(u, trial.u[:, k], rtol=1e-10, atol=1e-12)
     with pytest.raises(ct.ControlDimension, match=r"expected \(4, 2\)"):
         oc.step(trial.y[:, 0], y_d[:, 1])
+
+
+def test_step_refuses_a_reference_that_is_not_a_window():
+    """IDCCore.step itself checks the preview's shape (one sample, (s,) or
+    batched (B, s) with B != H, is refused with the shape expected; a
+    (H, s) array is a window for every trial, as documented)."""
+    core = da.DualIDCController(2, 1, 0, horizon=3, preview=True).core
+    z0 = core.initial_weights((3,), rng=[0, 1, 2])
+    state = core.initial_state(z0=z0)
+    args = (state.z, state.P, state.x_prev, state.u_prev, np.zeros((3, 2)))
+    for bad in (np.zeros(2), np.zeros((4, 2)), np.zeros((3, 2, 2))):
+        with pytest.raises(
+            ct.ControlDimension, match=r"IDCCore.step.*\(\.\.\., 3, 2\)"
+        ):
+            core.step(*args, bad, correct=False)
+
+
+@pytest.mark.parametrize("estimator", ["ukf", "ekf"])
+def test_moves_take_an_unbatched_previous_input(estimator, rng):
+    """u_prev (s,) against a batched state: the same u as u_prev broadcast."""
+    core = da.DualIDCController(
+        2, 1, 0, estimator=estimator, horizon=4, moves=2, Q_delta=0.05, u_max=2.0
+    ).core
+    z0 = core.initial_weights((3,), rng=[0, 1, 2])
+    state = core.initial_state(z0=z0)
+    for _ in range(2):
+        _, state, _ = core.advance(state, *rng.normal(0.0, 0.3, (2, 3, 2)))
+    args = (state.evaluation, state.z, state.x_prev, rng.normal(0.0, 0.3, (3, 2)))
+    u_prev = np.array([0.1, -0.2])
+    one = core.predictive_law(*args, u_prev)
+    full = core.predictive_law(*args, np.broadcast_to(u_prev, (3, 2)))
+    np.testing.assert_allclose(one, full, rtol=1e-12, atol=1e-14)
+
+
+def test_receding_horizon_checks_its_moves():
+    with pytest.raises(ValueError, match="'moves' parameter of RecedingHorizon"):
+        RecedingHorizon(3, moves=4)
+    with pytest.raises(TypeError, match="'moves' parameter of RecedingHorizon"):
+        RecedingHorizon(3, moves=0)
+    with pytest.raises(TypeError, match="'iterations' parameter of RecedingHorizon"):
+        RecedingHorizon(3, iterations=0)

@@ -466,8 +466,11 @@ class IDCCore:
         spread = terms if self.q4.any() else None  # N_GG, for the probing scale
         if spread is None:  # HCE weighting: N_GG with Q1 for the scale only
             spread = self.estimator.law_terms(evaluation, self.q1)
+        y_next = None  # y_d,k+2 for the step after, where the preview has it
+        if preview is not None and preview.shape[-2] > 1:
+            y_next = preview[..., 1, :]
         probe = self.lookahead.control(
-            self, evaluation, terms, spread, z, P, x, y_d, u_prev, u, tail
+            self, evaluation, terms, spread, z, P, x, y_d, u_prev, u, tail, y_next
         )
         return np.where(np.asarray(learns)[..., None], probe, u)
 
@@ -575,6 +578,8 @@ class IDCCore:
         evaluation, P, repaired = self.evaluate(z, P, x)
         preview = None
         if self.preview:  # y_d,k+1 ... y_d,k+H: the law's y_d is the first
+            y_d = np.asarray(y_d, dtype=float)
+            check_reference_window(y_d, self.horizon, self.s, "IDCCore.step")
             preview, y_d = y_d, y_d[..., 0, :]
         if self.probing:  # no probing for a y_{k+1} that is withheld
             learns = np.asarray(substituted) == 0
@@ -843,7 +848,9 @@ class DualIDCController(PolicyIOSystem):
         the input held): the predictive law also chooses u_{k+1}, ...,
         each of M held over its block of about H / M samples, Q2 weighing
         each and Q_delta each change (:mod:`dualadapt.control.predictive`);
-        u_k alone is applied.
+        u_k alone is applied. With ``mode="probing"`` the predictive law
+        runs only for H > 2 (the probing law is the same at H = 1 and 2),
+        and so do the moves and the preview.
     preview : bool
         The predictive law reads the reference's next ``horizon`` samples
         (ours; default False: y_d,k+1 held over the horizon). Natively

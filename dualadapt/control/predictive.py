@@ -439,6 +439,11 @@ class RecedingHorizon:
     iterations: int = DEFAULT_ITERATIONS
     moves: int = 1
 
+    def __post_init__(self):
+        check_horizon(self.horizon, "RecedingHorizon")
+        check_horizon(self.iterations, "RecedingHorizon", "iterations")
+        check_moves(self.moves, self.horizon, "RecedingHorizon")
+
     def horizon_of(self, core, evaluation, z, x):
         """The rollout for this evaluation's estimator.
 
@@ -520,6 +525,7 @@ class RecedingHorizon:
             terms = rollout.terms([None], u, None, core.q4)
             return self._solve(core, terms, _stacked(refs, 1), 1, u_prev)
         Y = _stacked(refs, H)
+        u = np.broadcast_to(u, (*np.shape(z)[:-1], s))  # the batch's, every trial
         u = np.tile(u, M)  # the M moves, flattened (..., M s)
         best_u, best_J = u, np.full(u.shape[:-1], np.inf)
         for _ in range(self.iterations):
@@ -541,7 +547,7 @@ class RecedingHorizon:
         cands, delta = _stepped(u)
         outs = rollout.rollout(_as_moves(cands, M), H)
         tail = rollout.terms(outs, u, delta, core.q4, first=tail_from)
-        tail = _tail_of_first_move(tail, u, s)
+        tail = _tail_of_first_move(tail, u, s, core.q_delta)
         if preview is not None:  # the tail's references, read against y_d held
             shift = Y[..., tail_from * s :] - np.tile(y_d, H - tail_from)
             tail = tail._replace(f_hat=tail.f_hat - shift)
@@ -584,7 +590,8 @@ class RecedingHorizon:
         um = _as_moves(u, moves)
         J = J + (um * um * core.q2).sum((-1, -2))
         if core.q_delta is not None:
-            du = np.diff(um, axis=-2, prepend=u_prev[..., None, :])
+            first = np.broadcast_to(u_prev[..., None, :], um[..., :1, :].shape)
+            du = np.diff(um, axis=-2, prepend=first)
             J = J + (du * du * core.q_delta).sum((-1, -2))
         return J
 
@@ -607,15 +614,29 @@ def _stacked(refs, H: int):
     return np.tile(refs, H)
 
 
-def _tail_of_first_move(tail: LawTerms, u, s: int) -> LawTerms:
+def _tail_of_first_move(tail: LawTerms, u, s: int, q_delta=None) -> LawTerms:
     """Terms in u_k alone: the later moves r of ``u`` folded in at their
-    values (f + G_r r, kappa + N_kr r, N_kk), the constants dropped."""
+    values (f + G_r r, kappa + N_kr r, N_kk), the constants dropped, and
+    with Q_Delta the change to the second move, (u^(1) - u_k)' Q_Delta
+    (u^(1) - u_k) (N_kk + Q_Delta, kappa - Q_Delta u^(1)), which the
+    probing law's own cost does not hold."""
     if u.shape[-1] == s:
         return tail
     rest = u[..., s:]
     f_hat = tail.f_hat + affine_output(0.0, tail.G_hat[..., :, s:], rest)
     G_hat = tail.G_hat[..., :, :s]
+    batch = G_hat.shape[:-2]
     if tail.N_gg is None:
+        N = np.zeros((*batch, s, s))
+        kappa = np.zeros((*batch, s))
+    else:
+        N = tail.N_gg[..., :s, :s]
+        kappa = tail.kappa_gf[..., :s] + affine_output(
+            0.0, tail.N_gg[..., :s, s:], rest
+        )
+    if q_delta is not None and q_delta.any():
+        N = N + np.diag(q_delta)
+        kappa = kappa - q_delta * rest[..., :s]
+    elif tail.N_gg is None:
         return LawTerms(f_hat, G_hat)
-    kappa = tail.kappa_gf[..., :s] + affine_output(0.0, tail.N_gg[..., :s, s:], rest)
-    return LawTerms(f_hat, G_hat, tail.N_gg[..., :s, :s], kappa)
+    return LawTerms(f_hat, G_hat, N, kappa)

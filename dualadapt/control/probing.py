@@ -186,7 +186,19 @@ class ProbingLookahead:
     horizon: int = DEFAULT_PROBE_HORIZON
 
     def control(
-        self, core, evaluation, terms, spread, z, P, x, y_d, u_prev, u_base, tail=None
+        self,
+        core,
+        evaluation,
+        terms,
+        spread,
+        z,
+        P,
+        x,
+        y_d,
+        u_prev,
+        u_base,
+        tail=None,
+        y_d_next=None,
     ):
         """u_k of the probing law, batched.
 
@@ -220,6 +232,9 @@ class ProbingLookahead:
             With a horizon H > 2: the predictive law's terms of steps
             3 ... H, linearised about ``u_base``; their quadratic cost
             (``quadratic_cost``) is added to J.
+        y_d_next : ndarray, shape (..., s), optional
+            The target of the step after, y_d,k+2, where a preview gives
+            it; default ``y_d``.
 
         Returns
         -------
@@ -242,7 +257,9 @@ class ProbingLookahead:
         cand = bound_input(cand, core.u_max)
         batch = u_base.shape[:-1]
         flat = cand.reshape(*batch, s * n_off, s)
-        J = self.cost(core, evaluation, terms, z, P, x, y_d, u_prev, flat, tail)
+        J = self.cost(
+            core, evaluation, terms, z, P, x, y_d, u_prev, flat, tail, y_d_next
+        )
         J = J.reshape(*batch, s, n_off)
         best = J.reshape(*batch, s * n_off).argmin(-1)
         axis, m = np.divmod(best, n_off)
@@ -264,13 +281,25 @@ class ProbingLookahead:
         u_ref = u_base + (vertex * a_scale)[..., None] * np.eye(s)[axis]
         u_ref = bound_input(u_ref, core.u_max)
         J_ref = self.cost(
-            core, evaluation, terms, z, P, x, y_d, u_prev, u_ref[..., None, :], tail
+            core,
+            evaluation,
+            terms,
+            z,
+            P,
+            x,
+            y_d,
+            u_prev,
+            u_ref[..., None, :],
+            tail,
+            y_d_next,
         )
         J_best = take(J.reshape(*batch, s * n_off), best[..., None], -1)[..., 0]
         better = ok & (J_ref[..., 0] < J_best)
         return np.where(better[..., None], u_ref, u_best)
 
-    def cost(self, core, evaluation, terms, z, P, x, y_d, u_prev, u, tail=None):
+    def cost(
+        self, core, evaluation, terms, z, P, x, y_d, u_prev, u, tail=None, y_d_next=None
+    ):
         """J(u) of the probing law at candidate inputs.
 
         Parameters
@@ -279,7 +308,7 @@ class ProbingLookahead:
             As :meth:`control`.
         u : ndarray, shape (..., C, s)
             Candidate inputs u_k.
-        tail : LawTerms, optional
+        tail, y_d_next : LawTerms, ndarray, optional
             As :meth:`control`.
 
         Returns
@@ -307,7 +336,10 @@ class ProbingLookahead:
         u_b = np.broadcast_to(u[..., None, :], y_next.shape)
         x_next = core.layout.regressor.shift(x_b, y_next, u_b)  # x_{k+1}
         with_m = self.horizon > 1  # H = 1: the next step only, no m_2
-        c_next, m_next = _next_step_costs(core, z_post, P_post, x_next, y_d, u, with_m)
+        target = y_d if y_d_next is None else y_d_next  # y_d,k+2, or y_d,k+1
+        c_next, m_next = _next_step_costs(
+            core, z_post, P_post, x_next, target, u, with_m
+        )
         look = c_next if m_next is None else c_next + (self.horizon - 1) * m_next
         J = J + (look * w).sum(-1)
         if tail is not None:  # the predictive law's steps 3 ... H, u held
