@@ -18,6 +18,10 @@ This runs, on the held-out trials of seed 0 (docs/benchmarks.md):
   tune`` (their settings file), e.g. MRAC tuned at budget 24 as in
   docs/benchmarks.md ("The same at budget 24").
 
+- optionally (``--also ROWS --also-trials N``) more rows on the defaults,
+  on the first N trials (the UKF rows' cost), paired with
+  ``EKF-Predictive`` on those trials.
+
 ``--out FILE.npz`` keeps every row's per-trial costs.
 
 Prints each row's median cost C, its median rms error over the reference's
@@ -25,7 +29,8 @@ rms, its diverged trials, the median cost of doing nothing (u = 0, the
 same noise), and the paired test of ``EKF-Predictive`` against each row.
 
     python docs/experiments/tank_moves.py [--trials 100] [--seed 0] [--ukf]
-        [--settings FILE --tuned MRAC] [--out costs.npz]
+        [--settings FILE --tuned MRAC] [--also EKF-Dual,UKF-Dual --also-trials 20]
+        [--out costs.npz]
 """
 
 from __future__ import annotations
@@ -67,6 +72,8 @@ def main(argv=None) -> None:
     parser.add_argument("--settings", help="a settings file of dualadapt tune")
     parser.add_argument("--tuned", default="", help="rows to run on --settings")
     parser.add_argument("--out", help="an .npz file for the per-trial costs")
+    parser.add_argument("--also", default="", help="more rows on the defaults")
+    parser.add_argument("--also-trials", type=int, help="their trials (first N)")
     args = parser.parse_args(argv)
     problem = PROBLEMS[PROBLEM]
     base = da.Scenario.for_problem(problem)
@@ -88,6 +95,9 @@ def main(argv=None) -> None:
         runs.append(("defaults", base, ["UKF-Predictive"]))
     if args.settings and args.tuned:
         runs.append(("tuned", base, args.tuned.split(",")))
+    also = args.also_trials or args.trials
+    if args.also:
+        runs.append((f"defaults, {also} trials", base, args.also.split(",")))
     nothing = doing_nothing(problem, base, args.trials, args.seed)
     energy = float((base.reference()[:, : problem.n_steps] ** 2).sum())
     print(
@@ -99,13 +109,14 @@ def main(argv=None) -> None:
     print("|---|---|---|---|---|---|")
     for label, scenario, rows in runs:
         t0 = time.perf_counter()
+        trials = also if label.endswith(" trials") else args.trials
         result = da.run_study(
             scenario,
             controllers=rows,
-            trials=args.trials,
+            trials=trials,
             seed=args.seed,
             jobs=args.jobs,
-            chunk=max(1, args.trials // args.jobs),
+            chunk=max(1, trials // args.jobs),
             settings=args.settings if label == "tuned" else None,
         )
         seconds = time.perf_counter() - t0
@@ -124,8 +135,12 @@ def main(argv=None) -> None:
     for key in costs:
         if key == ours:
             continue
+        n = costs[key].size  # the first n trials (the --also rows: fewer)
         cmp = paired_comparison(
-            costs[ours], costs[key], diverged_a=diverged[ours], diverged_b=diverged[key]
+            costs[ours][:n],
+            costs[key],
+            diverged_a=diverged[ours][:n],
+            diverged_b=diverged[key],
         )
         print(
             f"- {key[1]} ({key[0]}): lower in {100 * cmp['better']:.0f}% of trials, "
