@@ -130,8 +130,9 @@ HELD_BEFORE = np.array(
 
 def test_one_move_without_preview_is_the_held_law_of_before():
     """moves=1 and no preview give the held-input law's u as it was before
-    the moves (values of commit 1db005c; the EKF's, which agree across
-    BLAS kernels to 1e-12), in the dual and the probing mode."""
+    the moves (values of commit 1db005c, Haswell kernels), in the dual and
+    the probing mode. Under OPENBLAS_CORETYPE=Sandybridge and Nehalem the
+    forward differences round differently: 3e-9 seen, hence 3e-8."""
     rng = np.random.default_rng(11)
     ys, rs = rng.normal(0.0, 0.3, (2, 4, 2))
     got = []
@@ -143,7 +144,7 @@ def test_one_move_without_preview_is_the_held_law_of_before():
         for k in range(4):
             u, state, _ = core.advance(state, ys[k], rs[k])
             got.append(u)
-    np.testing.assert_allclose(got, HELD_BEFORE, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(got, HELD_BEFORE, rtol=0, atol=3e-8)
 
 
 def test_a_one_sample_preview_is_the_held_reference(rng):
