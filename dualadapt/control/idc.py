@@ -237,6 +237,37 @@ def solve_law(terms: LawTerms, y_d, q1, q2, q_delta=None, u_prev=None) -> np.nda
     )
 
 
+def normal_equations(f_hat, G_hat, y_d, q1, q2, N_gg=None, kappa_gf=None):
+    """The matrix and right-hand side of (11): (G' Q1 G + Q2 + N_GG) u =
+    G' Q1 (y_d - f) - kappa_Gf.
+
+    Parameters
+    ----------
+    f_hat : ndarray, shape (..., p)
+    G_hat : ndarray, shape (..., p, m)
+        p outputs (s, or a horizon's stacked H s) and m inputs.
+    y_d : ndarray, shape (..., p)
+    q1 : ndarray, shape (p,)
+    q2 : ndarray, shape (m,)
+    N_gg : ndarray, shape (..., m, m), optional
+    kappa_gf : ndarray, shape (..., m), optional
+
+    Returns
+    -------
+    lhs : ndarray, shape (..., m, m)
+    rhs : ndarray, shape (..., m)
+    """
+    GtQ1 = G_hat.swapaxes(-1, -2) * q1  # G' Q1
+    lhs = GtQ1 @ G_hat  # G' Q1 G + Q2, Q2 added to the diagonal in place
+    m = lhs.shape[-1]
+    lhs.reshape(*lhs.shape[:-2], m * m)[..., :: m + 1] += q2
+    rhs = (GtQ1 @ (y_d - f_hat)[..., :, None])[..., 0]  # G' Q1 (y_d - f)
+    if N_gg is not None:
+        lhs += N_gg
+        rhs -= kappa_gf
+    return lhs, rhs
+
+
 def idc_solve(
     f_hat, G_hat, y_d, q1, q2, N_gg=None, kappa_gf=None, *, q_delta=None, u_prev=None
 ) -> np.ndarray:
@@ -307,14 +338,8 @@ def idc_solve(
     The EKF's linearised law and the certainty-equivalence laws (N_GG =
     kappa_Gf = 0) take the same two terms.
     """
-    GtQ1 = G_hat.swapaxes(-1, -2) * q1  # G' Q1
-    lhs = GtQ1 @ G_hat  # G' Q1 G + Q2, Q2 added to the diagonal in place
+    lhs, rhs = normal_equations(f_hat, G_hat, y_d, q1, q2, N_gg, kappa_gf)
     s = lhs.shape[-1]
-    lhs.reshape(*lhs.shape[:-2], s * s)[..., :: s + 1] += q2
-    rhs = (GtQ1 @ (y_d - f_hat)[..., :, None])[..., 0]  # G' Q1 (y_d - f)
-    if N_gg is not None:
-        lhs += N_gg
-        rhs -= kappa_gf
     if q_delta is not None and q_delta.any():  # Q_Delta = 0 leaves (11) as it is
         if u_prev is None:
             raise parameter_error(

@@ -62,7 +62,13 @@ import numpy as np
 from .._validation import dimension_error, parameter_error
 from ..estimation.unscented import sigma_points_from_factor, ut_mean
 from ..model.affine import affine_output
-from .idc import LawTerms, idc_solve, linearised_law_terms, ut_law_terms
+from .idc import (
+    LawTerms,
+    idc_solve,
+    linearised_law_terms,
+    normal_equations,
+    ut_law_terms,
+)
 from .policy import bound_input
 from .strategies import SigmaEvaluation
 
@@ -196,18 +202,19 @@ def moves_solve(terms: LawTerms, y_ref, q1, q2, q_delta, u_prev, moves: int):
     -------
     ndarray, shape (..., M s)
     """
-    G = terms.G_hat
-    GtQ1 = G.swapaxes(-1, -2) * q1
-    lhs = GtQ1 @ G + np.diag(np.tile(q2, moves))
-    rhs = (GtQ1 @ (y_ref - terms.f_hat)[..., :, None])[..., 0]
-    if terms.N_gg is not None:
-        lhs = lhs + terms.N_gg
-        rhs = rhs - terms.kappa_gf
+    lhs, rhs = normal_equations(
+        terms.f_hat,
+        terms.G_hat,
+        y_ref,
+        q1,
+        np.tile(q2, moves),
+        terms.N_gg,
+        terms.kappa_gf,
+    )
     if q_delta is not None and q_delta.any():
         s = q_delta.shape[-1]
         D = np.kron(np.eye(moves) - np.eye(moves, k=-1), np.eye(s))  # u_m - u_m-1
         lhs = lhs + (D.T * np.tile(q_delta, moves)) @ D
-        rhs = rhs.copy()
         rhs[..., :s] += q_delta * u_prev
     return np.linalg.solve(lhs, rhs[..., None])[..., 0]
 
@@ -581,17 +588,11 @@ class RecedingHorizon:
         moves flattened (..., M s)."""
         costs = rollout.cost(outs, core.q1, core.q4, y_d)
         J = sum(c[..., 0] for c in costs)
-        if moves == 1:
-            J = J + (u * u * core.q2).sum(-1)
-            if core.q_delta is not None:
-                du = u - u_prev
-                J = J + (du * du * core.q_delta).sum(-1)
-            return J
         um = _as_moves(u, moves)
         J = J + (um * um * core.q2).sum((-1, -2))
         if core.q_delta is not None:
             first = np.broadcast_to(u_prev[..., None, :], um[..., :1, :].shape)
-            du = np.diff(um, axis=-2, prepend=first)
+            du = np.diff(um, axis=-2, prepend=first)  # u^(m) - u^(m-1)
             J = J + (du * du * core.q_delta).sum((-1, -2))
         return J
 
