@@ -125,6 +125,13 @@ def check_positive_int(value, name: str, owner: str, *, minimum: int = 1) -> int
     return int(value)
 
 
+def check_flag(value, name: str, owner: str) -> bool:
+    """Return ``value`` if it is True or False (a Python bool), else refuse it."""
+    if not isinstance(value, bool):
+        raise parameter_error(name, owner, "be True or False", value, TypeError)
+    return value
+
+
 def check_real(value, name: str, owner: str, expectation: str, accept) -> float:
     """Return ``value`` as ``float`` if it is a real number that ``accept`` takes.
 

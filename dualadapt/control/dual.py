@@ -23,6 +23,7 @@ from .. import preset
 from .._validation import (
     check_covariance,
     check_diagonal,
+    check_flag,
     check_matrix,
     check_nonnegative_real,
     parameter_error,
@@ -1036,10 +1037,7 @@ class DualIDCController(PolicyIOSystem):
         probe_horizon = check_probe_horizon(probe_horizon, owner)
         horizon = check_horizon(horizon, owner)
         moves = check_moves(moves, horizon, owner)
-        if not isinstance(preview, (bool, np.bool_)):
-            raise parameter_error(
-                "preview", owner, "be True or False", preview, TypeError
-            )
+        preview = check_flag(preview, "preview", owner)
         self.mode = mode
         Q2 = preset.Q2 * np.eye(s) if Q2 is None else Q2
         Q3 = Q3m if Q3 is None else Q3
@@ -1076,7 +1074,7 @@ class DualIDCController(PolicyIOSystem):
             probe_horizon,
             horizon,
             moves,
-            bool(preview),
+            preview,
         )
         super().__init__(
             self.core,

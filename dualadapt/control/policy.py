@@ -34,6 +34,7 @@ import control as ct
 import numpy as np
 
 from .._validation import (
+    check_flag,
     check_positive_real,
     dimension_error,
     parameter_error,
@@ -537,10 +538,7 @@ class PolicyIOSystem(ct.NonlinearIOSystem):
                 policy,
                 TypeError,
             )
-        if not isinstance(valid_input, bool):
-            raise parameter_error(
-                "valid_input", owner, "be True or False", valid_input, TypeError
-            )
+        check_flag(valid_input, "valid_input", owner)
         dt = check_positive_real(dt, "dt", owner)  # a discrete-time system
         s = policy.s
         self._policy = policy

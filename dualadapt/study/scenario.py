@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import preset
 from .._validation import (
+    check_flag,
     check_output_bound,
     check_positive_int,
     check_real,
@@ -230,10 +231,7 @@ class Scenario:
         if self.horizon is not None:
             check_horizon(self.horizon, owner)
         check_horizon(self.moves, owner, "moves")
-        if not isinstance(self.preview, (bool, np.bool_)):
-            raise parameter_error(
-                "preview", owner, "be True or False", self.preview, TypeError
-            )
+        check_flag(self.preview, "preview", owner)
         if self.q3_fraction is not None and not 0.0 <= self.q3_fraction <= 1.0:
             raise parameter_error(
                 "q3_fraction", owner, "satisfy 0 <= q3_fraction <= 1", self.q3_fraction
@@ -383,7 +381,7 @@ class Scenario:
             probe_horizon=self.probe_horizon or DEFAULT_PROBE_HORIZON,
             horizon=self.horizon or 1,
             moves=min(self.moves, self.horizon or 1),
-            preview=bool(self.preview),
+            preview=self.preview,
             Q1=Q1,
             Q2=Q2,
             Q3=Q3,

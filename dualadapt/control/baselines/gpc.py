@@ -23,6 +23,7 @@ import numpy as np
 from ... import preset
 from ..._validation import (
     check_covariance,
+    check_flag,
     check_matrix,
     check_positive_int,
     check_positive_real,
@@ -580,10 +581,7 @@ class GPCController(PolicyIOSystem):
             "be a real number in (0, 1]",
             lambda v: 0.0 < v <= 1.0,
         )
-        if not isinstance(offset, bool):
-            raise parameter_error(
-                "offset", owner, "be True or False", offset, TypeError
-            )
+        check_flag(offset, "offset", owner)
         dt = check_positive_real(dt, "dt", owner)
         d = na + nb + int(offset)
         P0 = GPC_PRESET["P0"] if P0 is None else P0

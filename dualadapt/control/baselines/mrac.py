@@ -25,6 +25,7 @@ import numpy as np
 
 from ... import preset
 from ..._validation import (
+    check_flag,
     check_matrix,
     check_positive_int,
     check_positive_real,
@@ -569,10 +570,7 @@ class MRACController(PolicyIOSystem):
             raise parameter_error(
                 "rule", owner, f"be one of {sorted(MRAC_RULES)}", rule
             )
-        if not isinstance(offset, bool):
-            raise parameter_error(
-                "offset", owner, "be True or False", offset, TypeError
-            )
+        check_flag(offset, "offset", owner)
         m = 3 if offset else 2
         if theta0 is None:
             theta0 = np.zeros((s, m))

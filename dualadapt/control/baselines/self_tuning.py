@@ -26,6 +26,7 @@ import numpy as np
 from ... import preset
 from ..._validation import (
     check_covariance,
+    check_flag,
     check_matrix,
     check_positive_int,
     check_positive_real,
@@ -751,10 +752,7 @@ class STRController(PolicyIOSystem):
         n_b = n_a if n_b is None else check_positive_int(n_b, "n_b", owner)
         if n_b > n_a:
             raise parameter_error("n_b", owner, f"satisfy 1 <= n_b <= n_a = {n_a}", n_b)
-        if not isinstance(offset, bool):
-            raise parameter_error(
-                "offset", owner, "be True or False", offset, TypeError
-            )
+        check_flag(offset, "offset", owner)
         lam = check_real(
             lam, "lam", owner, "be a real number in (0, 1]", lambda v: 0.0 < v <= 1.0
         )
