@@ -477,9 +477,9 @@ class IDCCore:
 
     @cached_property
     def predictor(self) -> RecedingHorizon:
-        """The predictive law's :class:`~dualadapt.control.RecedingHorizon`."""
-        H = check_horizon(self.horizon, "IDCCore")
-        return RecedingHorizon(H, moves=check_moves(self.moves, H, "IDCCore"))
+        """The predictive law's :class:`~dualadapt.control.RecedingHorizon`
+        (which checks the horizon and the moves)."""
+        return RecedingHorizon(self.horizon, moves=self.moves)
 
     def predictive_law(self, evaluation, z, x, y_d, u_prev, preview=None):
         """u_k of the predictive law (:mod:`dualadapt.control.predictive`), bounded.
