@@ -24,26 +24,7 @@ from dualadapt.control.predictive import (
 )
 from dualadapt.study.simulate import reference_windows
 
-ALPHA = 0.5
-
-
-def gain_core(estimator, H, M, preview, **kw):
-    """The integrator with unknown gain: f0 = y_k known, G~ = b one weight."""
-    basis = da.BasisApproximator(
-        lambda x: np.zeros((*np.shape(x)[:-1], 0)),
-        lambda x: np.ones((*np.shape(x)[:-1], 1)),
-        s=1,
-        n=1,
-        p=0,
-        n_f=0,
-        n_g=1,
-        name="gain",
-    )
-    return da.DualIDCController(
-        1, 1, 0, approximator=basis, estimator=estimator, horizon=H, moves=M,
-        preview=preview, f0=lambda x: x[..., :1], alpha=ALPHA, **kw,
-    ).core  # fmt: skip
-
+from .test_predictive import gain_core
 
 #: H = 6, M = 3: the move each input u_{k+i}, i = 0 .. 5, is (blocks of two)
 BLOCKS = np.array([0, 0, 1, 1, 2, 2])
@@ -74,7 +55,7 @@ def closed_form_moves(estimator, b_hat, P_b, y, refs, u_prev, q1, q4, q2, qd):
 def test_moves_law_is_the_closed_form_minimiser(estimator, preview):
     b_hat, P_b, y, u_prev = 0.7, 0.4, 0.3, 0.2
     H, M = BLOCKS.size, BLOCKS.max() + 1
-    core = gain_core(estimator, H, M, preview, Q_delta=0.1)
+    core = gain_core(estimator, H, moves=M, preview=preview, Q_delta=0.1)
     window = np.array([1.0, 1.0, 0.4, -0.5, -0.5, 0.9])  # y_d,k+1 .. y_d,k+6
     refs = window if preview else np.full(H, window[0])
     z, x, P = np.array([b_hat]), np.array([y]), np.array([[P_b]])
@@ -256,7 +237,7 @@ def test_probing_tail_with_moves_is_the_transcribed_tail_in_u_k(estimator, previ
 
     b_hat, P_b, y, u_prev = 0.7, 0.4, 0.3, 0.2
     H, M = BLOCKS.size, BLOCKS.max() + 1
-    core = gain_core(estimator, H, M, preview, Q_delta=0.1)
+    core = gain_core(estimator, H, moves=M, preview=preview, Q_delta=0.1)
     window = np.array([1.0, 1.0, 0.4, -0.5, -0.5, 0.9])
     refs = window if preview else np.full(H, window[0])
     z, x, P = np.array([b_hat]), np.array([y]), np.array([[P_b]])
