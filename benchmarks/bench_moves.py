@@ -20,24 +20,20 @@ the rows in alternating order each round, and reports medians over
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import statistics
-import time
+import sys
 
 from threadpoolctl import threadpool_limits
 
 import dualadapt as da
-from dualadapt import study as mc
 from dualadapt.problems import PROBLEMS
 
+sys.path.insert(0, os.path.dirname(__file__))
+from bench_predictive import unit_seconds  # noqa: E402
+
 PROBLEM = "quadruple-tank-non-min-phase"
-
-
-def unit_seconds(row: str, scenario, batch: int) -> float:
-    """Wall time of one ``batch``-trial unit of ``row`` on ``scenario``."""
-    t0 = time.perf_counter()
-    mc.run_unit(row, scenario, 0, list(range(batch)))
-    return time.perf_counter() - t0
 
 
 def main(argv=None) -> None:
