@@ -90,6 +90,7 @@ _PUBLIC = {
     "horizon_for_problem": "study",
     "problem_defaults": "study",
     "problem_scales": "study",
+    "step_nonlinearity": "study",
     "problem_horizon": "study",
     "predictive_regressor": "study",
     "closed_loop": "study",

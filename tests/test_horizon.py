@@ -308,3 +308,79 @@ def test_wrong_way_plants_get_moves_and_their_input_penalty():
     # a response that keeps its sign has no wrong-way sample
     lag = problem(lag_plant)
     assert wrong_way_sample(held_step_response(lag, n_samples=50)) is None
+
+
+# -- the near-linear spread of z_0 (dualadapt.study.defaults) -------------------
+
+
+def cubic_input_plant(dt=1.0, c=2.0):
+    """x_{k+1} = 0.5 x_k + u_k + c u_k^3, y = x: S_j(a) = (1 + c a^2) times
+    the lag's geometric sum (the half-difference of the +-a responses)."""
+    return ct.nlsys(
+        lambda t, x, u, params: 0.5 * x + u + c * u**3,
+        lambda t, x, u, params: x,
+        inputs=1,
+        outputs=1,
+        states=1,
+        dt=dt,
+        name="plant",
+    )
+
+
+@pytest.mark.parametrize("c", [0.5, 2.0, 20.0])
+def test_step_nonlinearity_of_a_cubic_input_by_hand(c):
+    """With a = u_max / 10 the index is ((1 + 9 c a^2) - (1 + c a^2)) / (1 + c a^2)
+    = 8 c a^2 / (1 + c a^2) at every j, so also over the window."""
+    pr = problem(cubic_input_plant, u_max=1.0, x0=(0.2,), params=(("c", c),))
+    a = 0.1
+    expected = 8 * c * a**2 / (1 + c * a**2)
+    assert da.step_nonlinearity(pr) == pytest.approx(expected, rel=1e-9)
+    # the larger step is at most u_max: with u_max = 0.2, 3 a = 0.06 stays
+    pr = problem(cubic_input_plant, u_max=0.2, x0=(0.2,), params=(("c", c),))
+    a = 0.02
+    assert da.step_nonlinearity(pr) == pytest.approx(
+        8 * c * a**2 / (1 + c * a**2), rel=1e-9
+    )
+
+
+def test_near_linear_plants_start_the_arx_mlp_model_with_a_small_spread():
+    """NEAR_LINEAR_Z0_BOUND where the index is at most NEAR_LINEAR_TOLERANCE
+    and H = 1 (a linear lag: 0 to rounding), the preset's 0.2 where it is
+    above (the cubic input with c = 20: 8 * 0.2 / 1.2 = 1.33), where H > 1,
+    on a model that is not the ARX + MLP one, and where the problem or the
+    caller states it."""
+    from dualadapt import preset
+    from dualadapt.study.defaults import NEAR_LINEAR_TOLERANCE, NEAR_LINEAR_Z0_BOUND
+
+    lag = problem(lag_plant, u_max=2.0, x0=(0.1,))
+    assert da.step_nonlinearity(lag) < 1e-12
+    assert da.study.problem_defaults(lag)["z0_bound"] == NEAR_LINEAR_Z0_BOUND == 0.05
+    assert da.Scenario.for_problem(lag).z0_bound == NEAR_LINEAR_Z0_BOUND
+    assert da.Scenario.for_problem(lag, fit=False).z0_bound == preset.Z0_BOUND
+    assert da.Scenario.for_problem(lag, approximator="mlp").z0_bound == 0.2
+    assert da.Scenario.for_problem(lag, z0_bound=0.3).z0_bound == 0.3
+    # a linear plant that the horizon rule gives H > 1 keeps the spread
+    di = problem(double_integrator_plant, dt=0.1, u_max=3.0, x0=(0.1, 0.0))
+    assert da.step_nonlinearity(di) < 1e-9
+    assert da.study.problem_defaults(di)["horizon"] > 1
+    assert "z0_bound" not in da.study.problem_defaults(di)
+    cubic = problem(cubic_input_plant, u_max=1.0, x0=(0.2,), params=(("c", 20.0),))
+    assert da.step_nonlinearity(cubic) > NEAR_LINEAR_TOLERANCE
+    assert "z0_bound" not in da.study.problem_defaults(cubic)
+    assert da.Scenario.for_problem(cubic).z0_bound == preset.Z0_BOUND
+    # the library: the plants whose step response bends keep the spread
+    for name, spread in [
+        ("van-der-pol", 0.2),
+        ("narendra-parthasarathy", 0.2),
+        ("narendra-parthasarathy-mimo", 0.2),  # its problem states the MLPs
+        ("integrator-unknown-gain", 0.05),
+        ("quadruple-tank-min-phase", 0.05),
+        ("quadruple-tank-non-min-phase", 0.2),  # linear, but H = 45
+        ("pendulum", 0.05),
+    ]:
+        assert da.Scenario.for_problem(PROBLEMS[name]).z0_bound == spread, name
+    # and the controller draws z_0 from it
+    ctrl = da.Scenario.for_problem(lag).controller()
+    z0 = ctrl.core.initial_weights((), np.random.default_rng(0))
+    assert np.max(np.abs(z0)) <= NEAR_LINEAR_Z0_BOUND
+    assert np.max(np.abs(z0)) > 0.5 * NEAR_LINEAR_Z0_BOUND

@@ -19,6 +19,7 @@ from .defaults import (
     problem_defaults,
     problem_horizon,
     problem_scales,
+    step_nonlinearity,
 )
 from .gain_check import OneStepGainReport, check_one_step_gain
 from .horizon import DEFAULT_MAX_HORIZON, held_step_response, horizon_for_problem
@@ -97,6 +98,7 @@ __all__ = [
     "problem_defaults",
     "problem_horizon",
     "problem_scales",
+    "step_nonlinearity",
     "controller_applies",
     "controller_names",
     "default_y_bound",

@@ -29,6 +29,21 @@ derives the scale-dependent settings from what a problem states:
   much as a normalised error of one in one sample). A held input over the
   long horizon such a plant needs is either sluggish or, with a small Q2,
   unstable (docs/reproduction.md, "Moves along the horizon");
+- **the initial weights' spread, on a plant that the step test finds
+  linear** (:func:`step_nonlinearity`: a step three times larger moves
+  the outputs three times as far, to ``NEAR_LINEAR_TOLERANCE``) **where
+  H = 1**: z_0 is
+  drawn from U(-``NEAR_LINEAR_Z0_BOUND``, ``NEAR_LINEAR_Z0_BOUND``)
+  instead of the preset's 0.2, so that the ARX + MLP model starts close
+  to its linear part, as RLS-CE starts from its prior. A random network
+  of the preset's spread adds a residual of the same order as the
+  normalised signals, which a near-linear plant does not have and which
+  the first samples' inputs then answer; on a plant whose step response
+  bends (van der Pol, the Narendra plants) the spread is kept, since there
+  it helps the network learn, and where H > 1, where the small spread was
+  neutral or worse on every plant tried (docs/reproduction.md). The
+  preset's spread is kept too where the model is not the ARX + MLP one
+  (:meth:`~dualadapt.study.scenario.Scenario.for_problem`);
 - **the noise**: R is the problem's noise variance, or where the problem
   states none, (1e-3 s_y)^2.
 - **the gain prior** (``gain_prior`` of
@@ -72,6 +87,8 @@ from .problem import Problem
 
 __all__ = [
     "FITTED_APPROXIMATOR",
+    "NEAR_LINEAR_TOLERANCE",
+    "NEAR_LINEAR_Z0_BOUND",
     "WRONG_WAY_MOVES",
     "WRONG_WAY_Q2",
     "normalised_gain_diagonal",
@@ -79,6 +96,7 @@ __all__ = [
     "problem_defaults",
     "problem_horizon",
     "problem_scales",
+    "step_nonlinearity",
     "warn_one_step_misfit",
 ]
 
@@ -186,6 +204,66 @@ def _scales(problem: Problem, centre, half, S_H) -> SignalScales:
     return SignalScales(centre, half, u_scale)
 
 
+#: How much larger the second step of :func:`step_nonlinearity` is.
+NONLINEARITY_STEP_FACTOR = 3.0
+
+#: The step test finds a plant linear where :func:`step_nonlinearity` is
+#: at most this (the library's linear plants give 0 to rounding, its tanks
+#: 0.004 to 0.007, its pendulums 0.05 to 0.08, the SISO Narendra plant 0.40
+#: and van der Pol 0.93: docs/reproduction.md).
+NEAR_LINEAR_TOLERANCE = 0.1
+
+#: The spread of z_0 on such a plant (chosen on seeds 1000 and 3000:
+#: docs/reproduction.md, "Defaults that fit the problem").
+NEAR_LINEAR_Z0_BOUND = 0.05
+
+
+def step_nonlinearity(
+    problem: Problem, dt: float | None = None, *, response: np.ndarray | None = None
+) -> float:
+    """How far the step test's response per unit of input bends with its size.
+
+    max_j abs(S_j(3 a) - S_j(a)) / max_j abs(S_j(a)) over the rule's window
+    (j = 1 .. ``DEFAULT_WINDOW``), with S_j(a) the held-step response of
+    :func:`~dualadapt.study.held_step_response` to the rule's step a
+    (``step_amplitude``) and S_j(3 a) to a step three times larger (at most
+    u_max). 0 for a linear plant (to rounding), whatever its dynamics; the
+    half-difference of the +-a responses that S_j is cancels a plant's
+    even-order terms in u, so it measures the odd ones (a cubic input term
+    c u^3 on a unit gain gives 8 c a^2 / (1 + c a^2) after one sample).
+
+    Parameters
+    ----------
+    problem : Problem
+    dt : float, optional
+        Sampling period (default the problem's).
+    response : ndarray, shape (DEFAULT_WINDOW, s, s), optional
+        S_j(a) where the caller has it already.
+
+    Returns
+    -------
+    float
+        inf where the small step moves no output or the larger one cannot
+        be run (the plant is then not taken as linear).
+    """
+    dt = problem.dt if dt is None else float(dt)
+    a = step_amplitude(problem)
+    big = NONLINEARITY_STEP_FACTOR * a
+    if problem.u_max is not None:
+        big = min(big, float(problem.u_max))
+    small = response
+    if small is None:
+        small = held_step_response(problem, dt, n_samples=DEFAULT_WINDOW, amplitude=a)
+    try:
+        large = held_step_response(problem, dt, n_samples=DEFAULT_WINDOW, amplitude=big)
+    except Exception:  # the larger step breaks the plant: not linear
+        return float("inf")
+    size = float(np.max(np.abs(small)))
+    if not size > 0:
+        return float("inf")
+    return float(np.max(np.abs(large - small))) / size
+
+
 #: Free inputs along the horizon on a plant that answers the wrong way
 #: (chosen on seed 1000: docs/reproduction.md, "Moves along the horizon").
 WRONG_WAY_MOVES = 4
@@ -201,14 +279,20 @@ GAIN_PRIOR_MATCH = 1.0 / 3.0
 
 @lru_cache(maxsize=128)
 def _fitted(problem: Problem, dt: float) -> tuple:
-    """(scales, H, gain prior, wrong way) of a problem at dt from one
-    held-step response of the plant; for a plant whose signals do not map
-    (a study refuses it with its own message) the reference's scales, 1, 0
-    and False."""
+    """(scales, H, gain prior, wrong way, near linear) of a problem at dt
+    from the held-step responses of the plant; for a plant whose signals do
+    not map (a study refuses it with its own message) the reference's
+    scales, 1, 0, False and False."""
     try:
         plant_signals(problem.make_plant(dt), problem.s, _OWNER, **problem.signals)
     except (ValueError, TypeError):
-        return _scales(problem, *_reference_range(problem, dt), None), 1, 0.0, False
+        return (
+            _scales(problem, *_reference_range(problem, dt), None),
+            1,
+            0.0,
+            False,
+            False,
+        )
     a = step_amplitude(problem)
     centre, half = _reference_range(problem, dt)
     y_range = float(2.0 * np.max(half))
@@ -222,7 +306,7 @@ def _fitted(problem: Problem, dt: float) -> tuple:
             "u_k shows in y_{k+1}).",
             stacklevel=4,
         )
-        return problem_scales(problem, dt, horizon=1), 1, 0.0, False
+        return problem_scales(problem, dt, horizon=1), 1, 0.0, False, False
     H = horizon_from_response(S, a, y_range=y_range)
     scales = _scales(problem, centre, half, S[H - 1])
     dead = np.flatnonzero(~np.any(S != 0.0, axis=(0, 1)))  # inputs that move nothing
@@ -237,7 +321,9 @@ def _fitted(problem: Problem, dt: float) -> tuple:
             stacklevel=4,
         )
     wrong_way = wrong_way_sample(S) is not None
-    return scales, H, _gain_prior(scales, S[0]) if H == 1 else 0.0, wrong_way
+    near_linear = step_nonlinearity(problem, dt, response=S) <= NEAR_LINEAR_TOLERANCE
+    gain_prior = _gain_prior(scales, S[0]) if H == 1 else 0.0
+    return scales, H, gain_prior, wrong_way, near_linear
 
 
 def normalised_gain_diagonal(scales: SignalScales, S_1: np.ndarray) -> np.ndarray:
@@ -283,10 +369,11 @@ def problem_defaults(problem: Problem, dt: float | None = None) -> dict:
     -------
     dict
         ``scales``, ``horizon``, ``approximator``, ``r`` and ``gain_prior``;
-        on a plant that answers the wrong way also ``moves`` and ``q2``.
+        on a plant that answers the wrong way also ``moves`` and ``q2``; on
+        one that the step test finds linear, where H = 1, also ``z0_bound``.
     """
     dt = problem.dt if dt is None else float(dt)
-    scales, H, gain_prior, wrong_way = _fitted(problem, dt)
+    scales, H, gain_prior, wrong_way, near_linear = _fitted(problem, dt)
     r = problem.noise_var
     if not r > 0:
         r = float(np.min(NOISE_FLOOR * scales.y_scale) ** 2)
@@ -300,6 +387,8 @@ def problem_defaults(problem: Problem, dt: float | None = None) -> dict:
     if wrong_way and H > 1:
         fitted["moves"] = min(WRONG_WAY_MOVES, H)
         fitted["q2"] = WRONG_WAY_Q2
+    if near_linear and H == 1:
+        fitted["z0_bound"] = NEAR_LINEAR_Z0_BOUND
     return fitted
 
 

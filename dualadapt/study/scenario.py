@@ -29,7 +29,7 @@ from ..model.nominal import constant_gain
 from ..model.plants import paper_plant
 from ..model.scaled import SignalScales
 from ..model.signals import paper_reference
-from .defaults import predictive_regressor, problem_defaults
+from .defaults import FITTED_APPROXIMATOR, predictive_regressor, problem_defaults
 from .problem import Problem
 
 __all__ = ["PAPER", "PAPER_PROBLEM", "PAPER_TABLE1", "Scenario", "paper_problem"]
@@ -291,6 +291,13 @@ class Scenario:
             seen = replace(problem, **{k: changes[k] for k in stated if k in changes})
             base.update(problem_defaults(seen))
         merged = {**base, **dict(problem.settings), **changes}
+        if (  # the near-linear spread is the ARX + MLP model's (problem_defaults)
+            fit
+            and merged.get("approximator") != FITTED_APPROXIMATOR
+            and "z0_bound" in base
+            and "z0_bound" not in {**dict(problem.settings), **changes}
+        ):
+            merged["z0_bound"] = preset.Z0_BOUND
         if fit and (merged.get("horizon") or 1) > 1 and "problem" not in changes:
             merged["problem"] = predictive_regressor(problem)
         return cls(**{"problem": problem, **merged})
