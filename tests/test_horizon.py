@@ -346,7 +346,7 @@ def test_step_nonlinearity_of_a_cubic_input_by_hand(c):
 def test_near_linear_plants_start_the_arx_mlp_model_with_a_small_spread():
     """NEAR_LINEAR_Z0_BOUND where the index is at most NEAR_LINEAR_TOLERANCE
     and H = 1 (a linear lag: 0 to rounding), the preset's 0.2 where it is
-    above (the cubic input with c = 20: 8 * 0.2 / 1.2 = 1.33), where H > 1,
+    above (the cubic input with c = 2: 8 * 0.02 / 1.02 = 0.157), where H > 1,
     on a model that is not the ARX + MLP one, and where the problem or the
     caller states it."""
     from dualadapt import preset
@@ -364,7 +364,7 @@ def test_near_linear_plants_start_the_arx_mlp_model_with_a_small_spread():
     assert da.step_nonlinearity(di) < 1e-9
     assert da.study.problem_defaults(di)["horizon"] > 1
     assert "z0_bound" not in da.study.problem_defaults(di)
-    cubic = problem(cubic_input_plant, u_max=1.0, x0=(0.2,), params=(("c", 20.0),))
+    cubic = problem(cubic_input_plant, u_max=1.0, x0=(0.2,), params=(("c", 2.0),))
     assert da.step_nonlinearity(cubic) > NEAR_LINEAR_TOLERANCE
     assert "z0_bound" not in da.study.problem_defaults(cubic)
     assert da.Scenario.for_problem(cubic).z0_bound == preset.Z0_BOUND
@@ -376,7 +376,7 @@ def test_near_linear_plants_start_the_arx_mlp_model_with_a_small_spread():
         ("integrator-unknown-gain", 0.05),
         ("quadruple-tank-min-phase", 0.05),
         ("quadruple-tank-non-min-phase", 0.2),  # linear, but H = 45
-        ("pendulum", 0.05),
+        ("pendulum", 0.2),  # its index, 0.075, is above the tolerance
     ]:
         assert da.Scenario.for_problem(PROBLEMS[name]).z0_bound == spread, name
     # and the controller draws z_0 from it
@@ -384,3 +384,12 @@ def test_near_linear_plants_start_the_arx_mlp_model_with_a_small_spread():
     z0 = ctrl.core.initial_weights((), np.random.default_rng(0))
     assert np.max(np.abs(z0)) <= NEAR_LINEAR_Z0_BOUND
     assert np.max(np.abs(z0)) > 0.5 * NEAR_LINEAR_Z0_BOUND
+
+
+def test_nn_gd_ce_keeps_its_own_spread_on_a_near_linear_plant():
+    """The near-linear spread is the dual rows' (Scenario.z0_bound); the
+    MLP-only NN-GD-CE keeps its constructor's 0.2 unless its settings say."""
+    lag = da.Scenario.for_problem(problem(lag_plant, u_max=2.0, x0=(0.1,)))
+    assert lag.z0_bound == 0.05
+    assert da.build_controller("NN-GD-CE", lag).policy.z0_bound == 0.2
+    assert da.build_controller("NN-GD-CE", lag, z0_bound=0.1).policy.z0_bound == 0.1

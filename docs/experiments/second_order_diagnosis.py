@@ -11,6 +11,10 @@ residual of 2 + 2 hidden units instead of the problem's 6 + 5. Prints the
 median rms error over the reference's rms (20 trials give no paired test:
 differences of a few per cent are within the trials' spread).
 
+The cause found later was the preset's spread of z_0, which
+``initial_spread.py`` measures on these plants (seed 3000) and which the
+fitted defaults now narrow on near-linear plants (docs/reproduction.md).
+
     python docs/experiments/second_order_diagnosis.py [--trials 20] [--seed 3000]
 """
 

@@ -32,17 +32,17 @@ derives the scale-dependent settings from what a problem states:
 - **the initial weights' spread, on a plant that the step test finds
   linear** (:func:`step_nonlinearity`: a step three times larger moves
   the outputs three times as far, to ``NEAR_LINEAR_TOLERANCE``) **where
-  H = 1**: z_0 is
-  drawn from U(-``NEAR_LINEAR_Z0_BOUND``, ``NEAR_LINEAR_Z0_BOUND``)
-  instead of the preset's 0.2, so that the ARX + MLP model starts close
-  to its linear part, as RLS-CE starts from its prior. A random network
-  of the preset's spread adds a residual of the same order as the
-  normalised signals, which a near-linear plant does not have and which
-  the first samples' inputs then answer; on a plant whose step response
-  bends (van der Pol, the Narendra plants) the spread is kept, since there
-  it helps the network learn, and where H > 1, where the small spread was
-  neutral or worse on every plant tried (docs/reproduction.md). The
-  preset's spread is kept too where the model is not the ARX + MLP one
+  H = 1**: z_0 is drawn from U(-``NEAR_LINEAR_Z0_BOUND``,
+  ``NEAR_LINEAR_Z0_BOUND``) instead of the preset's 0.2, so that the
+  ARX + MLP model starts close to its linear part, as RLS-CE starts from
+  its prior. A random network of the preset's spread adds a residual of
+  the same order as the normalised signals, which a near-linear plant
+  does not have and which the first samples' inputs then answer. The
+  spread is kept where the step response bends (van der Pol and the
+  Narendra plants, where it helps the network learn, and the pendulums,
+  where narrowing it did not help), where H > 1 (neutral or worse on
+  every plant tried: docs/reproduction.md), and where the model is not
+  the ARX + MLP one
   (:meth:`~dualadapt.study.scenario.Scenario.for_problem`);
 - **the noise**: R is the problem's noise variance, or where the problem
   states none, (1e-3 s_y)^2.
@@ -208,10 +208,10 @@ def _scales(problem: Problem, centre, half, S_H) -> SignalScales:
 NONLINEARITY_STEP_FACTOR = 3.0
 
 #: The step test finds a plant linear where :func:`step_nonlinearity` is
-#: at most this (the library's linear plants give 0 to rounding, its tanks
-#: 0.004 to 0.007, its pendulums 0.05 to 0.08, the SISO Narendra plant 0.40
-#: and van der Pol 0.93: docs/reproduction.md).
-NEAR_LINEAR_TOLERANCE = 0.1
+#: at most this (the library's linear plants give 0 to rounding and its
+#: tanks 0.004 to 0.007; its pendulums 0.05 to 0.08, the SISO Narendra plant
+#: 0.40 and van der Pol 0.93 are above: docs/reproduction.md).
+NEAR_LINEAR_TOLERANCE = 0.02
 
 #: The spread of z_0 on such a plant (chosen on seeds 1000 and 3000:
 #: docs/reproduction.md, "Defaults that fit the problem").

@@ -357,6 +357,12 @@ def _mfac(scenario: Scenario, **settings):
 
 
 def _nn_gd_ce(scenario: Scenario, **settings):
+    """NN-GD-CE on the scenario's networks, with its own spread of z_0 (the
+    constructor's, the preset's 0.2, unless the row's settings give
+    ``z0_bound``): ``Scenario.z0_bound`` is the dual rows' spread, which the
+    fitted defaults narrow on a near-linear plant for the ARX + MLP model,
+    and which made this MLP-only baseline worse there
+    (docs/reproduction.md, "Defaults that fit the problem")."""
     pr = scenario.problem
     return NNGDCEController(
         scenario.s,
@@ -365,7 +371,6 @@ def _nn_gd_ce(scenario: Scenario, **settings):
         hidden_f=scenario.hidden_f,
         hidden_g=scenario.hidden_g,
         **_cost_weights(scenario),
-        z0_bound=scenario.z0_bound,
         u_max=scenario.u_max,
         dt=scenario.dt,
         **settings,

@@ -149,7 +149,9 @@ class Scenario:
         ``approximator``): the paper's MLPs (default), or the MLPs plus
         an affine ARX part in the same weight vector.
     z0_bound : float
-        Initial weights z_0 are i.i.d. U(-z0_bound, z0_bound).
+        Initial weights z_0 are i.i.d. U(-z0_bound, z0_bound) (the dual
+        rows'; NN-GD-CE keeps its own, the preset's 0.2, unless its row
+        settings give ``z0_bound``).
     alpha, beta : float
         UT parameters (kappa = 3 - N).
     y_bound : float, "auto" or None
