@@ -6,13 +6,20 @@ outside the unit circle, the linearised pendulum), and horizon_for_problem
 against the module's rule applied here to those closed forms.
 """
 
+import dataclasses
+
 import control as ct
 import numpy as np
 import pytest
 
 import dualadapt as da
 from dualadapt.problems import PROBLEMS
-from dualadapt.study.horizon import _FRACTION, held_step_response, horizon_for_problem
+from dualadapt.study.horizon import (
+    _FRACTION,
+    DEFAULT_WINDOW,
+    held_step_response,
+    horizon_for_problem,
+)
 from dualadapt.study.problem import Problem
 from dualadapt.study.registry import predictive_controller, predictive_regressor
 
@@ -313,18 +320,23 @@ def test_wrong_way_plants_get_moves_and_their_input_penalty():
 # -- the near-linear spread of z_0 (dualadapt.study.defaults) -------------------
 
 
-def cubic_input_plant(dt=1.0, c=2.0):
-    """x_{k+1} = 0.5 x_k + u_k + c u_k^3, y = x: S_j(a) = (1 + c a^2) times
-    the lag's geometric sum (the half-difference of the +-a responses)."""
+def state_output_plant(update, states, dt):
+    """A discrete ct.nlsys x_{k+1} = update(x_k, u_k), y = x."""
     return ct.nlsys(
-        lambda t, x, u, params: 0.5 * x + u + c * u**3,
+        lambda t, x, u, params: update(x, u),
         lambda t, x, u, params: x,
-        inputs=1,
-        outputs=1,
-        states=1,
+        inputs=states,
+        outputs=states,
+        states=states,
         dt=dt,
         name="plant",
     )
+
+
+def cubic_input_plant(dt=1.0, c=2.0):
+    """x_{k+1} = 0.5 x_k + u_k + c u_k^3, y = x: S_j(a) = (1 + c a^2) times
+    the lag's geometric sum (the half-difference of the +-a responses)."""
+    return state_output_plant(lambda x, u: 0.5 * x + u + c * u**3, 1, dt)
 
 
 @pytest.mark.parametrize("c", [0.5, 2.0, 20.0])
@@ -335,9 +347,46 @@ def test_step_nonlinearity_of_a_cubic_input_by_hand(c):
     a = 0.1
     expected = 8 * c * a**2 / (1 + c * a**2)
     assert da.step_nonlinearity(pr) == pytest.approx(expected, rel=1e-9)
-    # the larger step is at most u_max: with u_max = 0.2, 3 a = 0.06 stays
+    # the caller's S_j(a) is the function's own
+    S = held_step_response(pr, n_samples=DEFAULT_WINDOW)
+    assert da.step_nonlinearity(pr, response=S) == da.step_nonlinearity(pr)
+    # another bound, another a: u_max = 0.2, a = 0.02
     pr = problem(cubic_input_plant, u_max=0.2, x0=(0.2,), params=(("c", c),))
     a = 0.02
+    assert da.step_nonlinearity(pr) == pytest.approx(
+        8 * c * a**2 / (1 + c * a**2), rel=1e-9
+    )
+
+
+def test_step_nonlinearity_does_not_depend_on_a_channels_units():
+    """Two decoupled channels, a linear one in units a thousand times larger
+    and the cubic one (c = 2): the index is the cubic's, 8 c a^2 / (1 + c a^2),
+    since each output is read against its own response."""
+    c, a = 2.0, 0.1
+
+    def plant(dt=1.0):
+        return state_output_plant(
+            lambda x, u: np.stack(
+                [0.5 * x[0] + 1000.0 * u[0], 0.5 * x[1] + u[1] + c * u[1] ** 3]
+            ),
+            2,
+            dt,
+        )
+
+    pr = Problem(
+        name="two channels",
+        plant=plant,
+        reference=lambda n, dt=1.0: np.zeros((2, n)),
+        s=2,
+        n=1,
+        p=0,
+        dt=1.0,
+        n_steps=10,
+        noise_var=0.0,
+        u_max=1.0,
+        source="test",
+        x0=(0.1, 0.1),
+    )
     assert da.step_nonlinearity(pr) == pytest.approx(
         8 * c * a**2 / (1 + c * a**2), rel=1e-9
     )
@@ -359,6 +408,10 @@ def test_near_linear_plants_start_the_arx_mlp_model_with_a_small_spread():
     assert da.Scenario.for_problem(lag, fit=False).z0_bound == preset.Z0_BOUND
     assert da.Scenario.for_problem(lag, approximator="mlp").z0_bound == 0.2
     assert da.Scenario.for_problem(lag, z0_bound=0.3).z0_bound == 0.3
+    stated = dataclasses.replace(lag, settings=(("z0_bound", 0.15),))
+    assert da.Scenario.for_problem(stated).z0_bound == 0.15
+    stated = dataclasses.replace(lag, settings=(("approximator", "mlp"),))
+    assert da.Scenario.for_problem(stated).z0_bound == preset.Z0_BOUND
     # a linear plant that the horizon rule gives H > 1 keeps the spread
     di = problem(double_integrator_plant, dt=0.1, u_max=3.0, x0=(0.1, 0.0))
     assert da.step_nonlinearity(di) < 1e-9

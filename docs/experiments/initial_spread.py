@@ -50,6 +50,15 @@ def plant_sets() -> dict:
     }
 
 
+def median_at(base, row, spread, median) -> float:
+    """``median`` of ``row`` with z_0 from U(-spread, spread): the scenario's
+    field for the dual rows, the row's own setting for NN-GD-CE (which keeps
+    its own spread, dualadapt.study.registry)."""
+    if row == "NN-GD-CE":
+        return median(base, row, settings={row: {"controller": {"z0_bound": spread}}})
+    return median(base.with_(z0_bound=spread), row)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--set", default="unseen,diagnosis")
@@ -72,16 +81,21 @@ def main(argv=None) -> None:
                 base = da.Scenario.for_problem(problem)
                 index = da.step_nonlinearity(problem)
 
-            def median(scenario, row, seed=seed):
+            def median(scenario, row, seed=seed, settings=None):
                 res = da.run_study(
-                    scenario, [row], trials=args.trials, seed=seed, jobs=args.jobs
+                    scenario,
+                    [row],
+                    trials=args.trials,
+                    seed=seed,
+                    jobs=args.jobs,
+                    settings=settings,
                 )
                 return res.median_diverged_as_inf(row)
 
             rls = median(base, "RLS-CE")
             energy = float((base.reference()[:, :-1] ** 2).sum())
             cells = [
-                f"{median(base.with_(z0_bound=b), row) / rls:.2f}"
+                f"{median_at(base, row, b, median) / rls:.2f}"
                 for row in rows
                 for b in spreads
             ]

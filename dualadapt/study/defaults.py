@@ -32,18 +32,20 @@ derives the scale-dependent settings from what a problem states:
 - **the initial weights' spread, on a plant that the step test finds
   linear** (:func:`step_nonlinearity`: a step three times larger moves
   the outputs three times as far, to ``NEAR_LINEAR_TOLERANCE``) **where
-  H = 1**: z_0 is drawn from U(-``NEAR_LINEAR_Z0_BOUND``,
-  ``NEAR_LINEAR_Z0_BOUND``) instead of the preset's 0.2, so that the
-  ARX + MLP model starts close to its linear part, as RLS-CE starts from
-  its prior. A random network of the preset's spread adds a residual of
-  the same order as the normalised signals, which a near-linear plant
-  does not have and which the first samples' inputs then answer. The
-  spread is kept where the step response bends (van der Pol and the
-  Narendra plants, where it helps the network learn, and the pendulums,
-  where narrowing it did not help), where H > 1 (neutral or worse on
-  every plant tried: docs/reproduction.md), and where the model is not
-  the ARX + MLP one
-  (:meth:`~dualadapt.study.scenario.Scenario.for_problem`);
+  the horizon rule gives H = 1**: z_0 is drawn from
+  U(-``NEAR_LINEAR_Z0_BOUND``, ``NEAR_LINEAR_Z0_BOUND``) instead of the
+  preset's 0.2, so that the ARX + MLP model starts close to its linear
+  part, as RLS-CE starts from its prior. A random network of the preset's
+  spread adds a residual of the same order as the normalised signals,
+  which a near-linear plant does not have and which the first samples'
+  inputs then answer. The spread is kept where the step response bends
+  (van der Pol and the SISO Narendra plant, where it helps the network
+  learn, and the pendulums, where narrowing it did not help), where the
+  rule's H is above 1 (neutral or worse on every plant tried:
+  docs/reproduction.md; like the gain prior, this reads the rule's H, not
+  a horizon the caller states), and where the model is not the ARX + MLP
+  one (:meth:`~dualadapt.study.scenario.Scenario.for_problem`; the MIMO
+  Narendra plant, whose step test looks linear, keeps it so);
 - **the noise**: R is the problem's noise variance, or where the problem
   states none, (1e-3 s_y)^2.
 - **the gain prior** (``gain_prior`` of
@@ -209,8 +211,8 @@ NONLINEARITY_STEP_FACTOR = 3.0
 
 #: The step test finds a plant linear where :func:`step_nonlinearity` is
 #: at most this (the library's linear plants give 0 to rounding and its
-#: tanks 0.004 to 0.007; its pendulums 0.05 to 0.08, the SISO Narendra plant
-#: 0.40 and van der Pol 0.93 are above: docs/reproduction.md).
+#: tanks 0.003 to 0.007; its pendulums 0.05 to 0.08, the SISO Narendra plant
+#: 0.40 and van der Pol 0.935 are above: docs/reproduction.md).
 NEAR_LINEAR_TOLERANCE = 0.02
 
 #: The spread of z_0 on such a plant (chosen on seeds 1000 and 3000:
@@ -219,18 +221,27 @@ NEAR_LINEAR_Z0_BOUND = 0.05
 
 
 def step_nonlinearity(
-    problem: Problem, dt: float | None = None, *, response: np.ndarray | None = None
+    problem: Problem,
+    dt: float | None = None,
+    *,
+    response: np.ndarray | None = None,
+    scales: SignalScales | None = None,
 ) -> float:
     """How far the step test's response per unit of input bends with its size.
 
-    max_j abs(S_j(3 a) - S_j(a)) / max_j abs(S_j(a)) over the rule's window
-    (j = 1 .. ``DEFAULT_WINDOW``), with S_j(a) the held-step response of
+    Per output o, max abs(S_j(3 a) - S_j(a))[o, i] s_u,i over j and inputs i,
+    over max abs(S_j(a))[o, i] s_u,i, and the largest of these over the
+    outputs that the test moves: S_j(a) is the held-step response of
     :func:`~dualadapt.study.held_step_response` to the rule's step a
-    (``step_amplitude``) and S_j(3 a) to a step three times larger (at most
-    u_max). 0 for a linear plant (to rounding), whatever its dynamics; the
-    half-difference of the +-a responses that S_j is cancels a plant's
-    even-order terms in u, so it measures the odd ones (a cubic input term
-    c u^3 on a unit gain gives 8 c a^2 / (1 + c a^2) after one sample).
+    (``step_amplitude``, a tenth of u_max) over the rule's window (j = 1 ..
+    ``DEFAULT_WINDOW``), S_j(3 a) that to a step three times larger, and
+    s_u the inputs' scales, so that the index is the same in any units. 0 for a
+    linear plant (to rounding), whatever its dynamics; the half-difference
+    of the +-a responses that S_j is cancels a plant's even-order terms in
+    u, so it measures the odd ones (a cubic input term c u^3 on a unit gain
+    gives 8 c a^2 / (1 + c a^2)). Each input is stepped alone from x0, so a
+    nonlinearity that the steps do not reach from there (in the outputs'
+    past, or across inputs) does not show: the MIMO Narendra plant scores 0.
 
     Parameters
     ----------
@@ -238,30 +249,50 @@ def step_nonlinearity(
     dt : float, optional
         Sampling period (default the problem's).
     response : ndarray, shape (DEFAULT_WINDOW, s, s), optional
-        S_j(a) where the caller has it already.
+        S_j(a) where the caller has it already (trusted, not recomputed).
+    scales : SignalScales, optional
+        The inputs' scales (default :func:`problem_scales`).
 
     Returns
     -------
     float
         inf where the small step moves no output or the larger one cannot
         be run (the plant is then not taken as linear).
+
+    Raises
+    ------
+    ValueError
+        Where the plant cannot be stepped by a (that of
+        :func:`~dualadapt.study.held_step_response`).
+
+    Examples
+    --------
+    >>> import dualadapt as da
+    >>> from dualadapt.problems import PROBLEMS
+    >>> da.step_nonlinearity(PROBLEMS["integrator-unknown-gain"]) < 1e-12  # linear
+    True
+    >>> round(da.step_nonlinearity(PROBLEMS["van-der-pol"]), 1)
+    0.9
     """
     dt = problem.dt if dt is None else float(dt)
+    if scales is None:
+        scales = problem_scales(problem, dt)
     a = step_amplitude(problem)
-    big = NONLINEARITY_STEP_FACTOR * a
-    if problem.u_max is not None:
-        big = min(big, float(problem.u_max))
     small = response
     if small is None:
         small = held_step_response(problem, dt, n_samples=DEFAULT_WINDOW, amplitude=a)
+    big = NONLINEARITY_STEP_FACTOR * a  # 0.3 u_max: within the bound
     try:
         large = held_step_response(problem, dt, n_samples=DEFAULT_WINDOW, amplitude=big)
     except Exception:  # the larger step breaks the plant: not linear
         return float("inf")
-    size = float(np.max(np.abs(small)))
-    if not size > 0:
+    u_scale = np.asarray(scales.u_scale, dtype=float)
+    size = np.max(np.abs(small * u_scale), axis=(0, 2))  # per output
+    bend = np.max(np.abs((large - small) * u_scale), axis=(0, 2))
+    moved = size > 0
+    if not np.any(moved):
         return float("inf")
-    return float(np.max(np.abs(large - small))) / size
+    return float(np.max(bend[moved] / size[moved]))
 
 
 #: Free inputs along the horizon on a plant that answers the wrong way
@@ -321,7 +352,8 @@ def _fitted(problem: Problem, dt: float) -> tuple:
             stacklevel=4,
         )
     wrong_way = wrong_way_sample(S) is not None
-    near_linear = step_nonlinearity(problem, dt, response=S) <= NEAR_LINEAR_TOLERANCE
+    index = step_nonlinearity(problem, dt, response=S, scales=scales)
+    near_linear = index <= NEAR_LINEAR_TOLERANCE
     gain_prior = _gain_prior(scales, S[0]) if H == 1 else 0.0
     return scales, H, gain_prior, wrong_way, near_linear
 

@@ -151,7 +151,10 @@ class Scenario:
     z0_bound : float
         Initial weights z_0 are i.i.d. U(-z0_bound, z0_bound) (the dual
         rows'; NN-GD-CE keeps its own, the preset's 0.2, unless its row
-        settings give ``z0_bound``).
+        settings give ``z0_bound``). :meth:`for_problem` may narrow it on
+        a near-linear plant for the ARX + MLP model; a later
+        ``with_(approximator=...)`` keeps the value, so give ``z0_bound``
+        with it.
     alpha, beta : float
         UT parameters (kappa = 3 - N).
     y_bound : float, "auto" or None
@@ -261,7 +264,10 @@ class Scenario:
         With ``fit`` the settings that depend on the plant's scales and
         dynamics come from the problem (:func:`~dualadapt.study.problem_defaults`:
         signal scales, the horizon, the ARX + MLP model, R), then the
-        problem's own ``settings`` and ``changes`` override them. Where the
+        problem's own ``settings`` and ``changes`` override them. The
+        near-linear spread of z_0 that the defaults may give is the ARX +
+        MLP model's: where the problem's settings or ``changes`` choose
+        another approximator and state no ``z0_bound``, it is the preset's. Where the
         horizon is above 1 and ``changes`` do not give a problem, the
         controller's regressor gets p >= n - 1 past inputs
         (:func:`~dualadapt.study.predictive_regressor`).
