@@ -215,6 +215,27 @@ def test_a_plant_function_that_does_not_broadcast_runs_trial_by_trial():
         np.testing.assert_allclose(out.y[i], alone.y, rtol=0, atol=atol)
 
 
+def test_a_two_state_ss_plant_with_identity_output_runs_a_batch():
+    """A 2 x 2 discrete ct.ss with C = I: its output C @ x, given two samples
+    of two states at once, is X itself, so a check on a pair of samples
+    would call it row-wise and a batch of 50 would then fail. The check
+    uses a batch size that no axis of a sample has."""
+    from dualadapt.model.broadcast import broadcasts
+
+    C, D = np.eye(2), np.zeros((2, 2))
+    assert not broadcasts(lambda x, u: C @ x + D @ u, np.ones((4, 2)), np.ones((4, 2)))
+    assert broadcasts(lambda x, u: x @ C.T + u @ D.T, np.ones((4, 2)), np.ones((4, 2)))
+    plant = ct.ss([[0.8, 0.1], [0.05, 0.7]], [[0.4, 0.1], [0.1, 0.5]], C, D, 1.0)
+    ctrl = da.DualIDCController(2, 1, 0, u_max=2.0, dt=1.0)
+    y_d = 0.5 * np.ones((2, 11))
+    noise = np.random.default_rng(4).normal(0, 0.01, (50, 2, 10))
+    z0 = np.stack([ctrl.initial_weights(rng=i) for i in range(50)])
+    out = da.run_closed_loop(plant, ctrl, y_d, noise, z0, x0=(0.1, 0.0))
+    for i in (0, 49):  # each trial equals its own single-trial run
+        alone = da.run_closed_loop(plant, ctrl, y_d, noise[i], z0[i], x0=(0.1, 0.0))
+        np.testing.assert_allclose(out.y[i], alone.y, rtol=0, atol=1e-6)
+
+
 def test_batched_and_per_trial_sampled_plants_give_the_same_trials():
     """A continuous plant: stacked integration where its ODE broadcasts."""
 
