@@ -31,7 +31,7 @@ import dualadapt as da
 from dualadapt.problems import PROBLEMS
 
 sys.path.insert(0, os.path.dirname(__file__))
-from bench_predictive import unit_seconds  # noqa: E402
+from bench_probing import interleaved_times, paired_ratio, unit_seconds  # noqa: E402
 
 PROBLEM = "quadruple-tank-non-min-phase"
 
@@ -63,19 +63,18 @@ def main(argv=None) -> None:
                 f"{est}-Predictive (4 moves)": (f"{est}-Predictive", base),
             }
             names = list(cases)
-            for name in names:  # warm up
-                unit_seconds(*cases[name], batch=1)
-            times = {name: [] for name in names}
-            for r in range(args.rounds):
-                for name in names if r % 2 == 0 else names[::-1]:
-                    times[name].append(unit_seconds(*cases[name], batch=args.batch))
+            times = interleaved_times(
+                lambda name, cases=cases: unit_seconds(*cases[name], batch=args.batch),
+                names,
+                args.rounds,
+                warm_up=lambda name, cases=cases: unit_seconds(*cases[name], batch=1),
+            )
             one = names[0]
             for name in names:
                 ms = 1e3 * statistics.median(times[name]) / steps
                 ratio = ""
                 if name != one:
-                    paired = zip(times[name], times[one], strict=True)
-                    ratio = f"{statistics.median(p / d for p, d in paired):.0f}x"
+                    ratio = f"{paired_ratio(times, name, one):.0f}x"
                 print(f"{name:36s} {ms:14.2f} {ratio:>21s}", flush=True)
 
 

@@ -17,26 +17,24 @@ estimator's own dual row.
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import statistics
-import time
+import sys
 from functools import partial
 
 from threadpoolctl import threadpool_limits
 
 import dualadapt as da
-from dualadapt import study as mc
 from dualadapt.study.registry import predictive_controller
 
-#: Trials per unit, the batch the per-trial-step costs are stated for.
-BATCH = 50
-
-
-def unit_seconds(name: str, scenario=da.PAPER, batch: int = BATCH) -> float:
-    """Wall time of one ``batch``-trial unit of the row ``name``."""
-    t0 = time.perf_counter()
-    mc.run_unit(name, scenario, 0, list(range(batch)))
-    return time.perf_counter() - t0
+sys.path.insert(0, os.path.dirname(__file__))
+from bench_probing import (  # noqa: E402
+    BATCH,
+    interleaved_times,
+    paired_ratio,
+    unit_seconds,
+)
 
 
 def _fixed(scenario, estimator, horizon):
@@ -66,19 +64,12 @@ def main(argv=None) -> None:
                     factory = partial(_fixed, estimator=est.lower(), horizon=int(h))
                     da.register_controller(name, factory)
                 rows.append(name)
-            for name in (dual, *rows):
-                unit_seconds(name)  # warm up
-            times = {name: [] for name in (dual, *rows)}
-            for r in range(args.rounds):
-                order = (dual, *rows) if r % 2 == 0 else (*rows[::-1], dual)
-                for name in order:
-                    times[name].append(unit_seconds(name))
+            times = interleaved_times(unit_seconds, (dual, *rows), args.rounds)
             for name in (dual, *rows):
                 us = 1e6 * statistics.median(times[name]) / steps
                 ratio = ""
                 if name != dual:
-                    paired = zip(times[name], times[dual], strict=True)
-                    ratio = f"{statistics.median(p / d for p, d in paired):.1f}x"
+                    ratio = f"{paired_ratio(times, name, dual):.1f}x"
                 print(f"{name:24s} {us:14.1f} {ratio:>17s}", flush=True)
 
 

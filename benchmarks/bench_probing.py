@@ -33,6 +33,33 @@ def unit_seconds(name: str, scenario=da.PAPER, batch: int = BATCH) -> float:
     return time.perf_counter() - t0
 
 
+def interleaved_times(measure, names, rounds: int, warm_up=None) -> dict:
+    """Each name's ``measure(name)`` over ``rounds``, after one warm-up call
+    each (``warm_up``, default ``measure``): the names in order on even
+    rounds and reversed on odd ones, so that a drifting machine does not
+    bias one of them.
+
+    Returns
+    -------
+    dict
+        name -> list of ``rounds`` times.
+    """
+    names = list(names)
+    for name in names:
+        (warm_up or measure)(name)
+    times = {name: [] for name in names}
+    for r in range(rounds):
+        for name in names if r % 2 == 0 else names[::-1]:
+            times[name].append(measure(name))
+    return times
+
+
+def paired_ratio(times: dict, name, base) -> float:
+    """The median over rounds of ``name``'s time over ``base``'s."""
+    paired = zip(times[name], times[base], strict=True)
+    return statistics.median(t / b for t, b in paired)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=5)
@@ -46,16 +73,12 @@ def main(argv=None) -> None:
     with threadpool_limits(1):
         for est in ("UKF", "EKF", "SRUKF"):
             dual, probing = f"{est}-Dual", f"{est}-Probing"
-            unit_seconds(dual), unit_seconds(probing)  # warm up
-            times = {dual: [], probing: []}
-            for r in range(args.rounds):
-                order = (dual, probing) if r % 2 == 0 else (probing, dual)
-                for name in order:
-                    times[name].append(unit_seconds(name))
-            ratios = [p / d for p, d in zip(times[probing], times[dual], strict=True)]
+            times = interleaved_times(unit_seconds, (dual, probing), args.rounds)
             for name in (dual, probing):
                 us = 1e6 * statistics.median(times[name]) / steps
-                ratio = "" if name == dual else f"{statistics.median(ratios):.1f}x"
+                ratio = (
+                    "" if name == dual else f"{paired_ratio(times, name, dual):.1f}x"
+                )
                 print(f"{name:16s} {us:14.1f} {ratio:>17s}")
 
 
