@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["broadcasts", "distinct_pair", "distinct_samples"]
+__all__ = ["broadcasts", "distinct_samples"]
 
 
 def distinct_samples(a: np.ndarray, count: int = 2) -> np.ndarray:
@@ -31,21 +31,6 @@ def distinct_samples(a: np.ndarray, count: int = 2) -> np.ndarray:
     first = a[0]
     step = 1e-3 * (1.0 + np.abs(first))
     return np.stack([first + i * step for i in range(count)])
-
-
-def distinct_pair(a: np.ndarray) -> np.ndarray:
-    """Two distinct samples built from the first row of a batch
-    (:func:`distinct_samples` with ``count=2``).
-
-    Parameters
-    ----------
-    a : ndarray, shape (B, ...)
-
-    Returns
-    -------
-    ndarray, shape (2, ...)
-    """
-    return distinct_samples(a, 2)
 
 
 def _batch_size(batches) -> int:
@@ -81,11 +66,11 @@ def broadcasts(fn, *batches, rtol: float = 1e-10) -> bool:
         or the batched call raises.
     """
     count = _batch_size(batches)
-    pairs = [distinct_samples(b, count) for b in batches]
+    samples = [distinct_samples(b, count) for b in batches]
     # an error on single samples is the user's to see; only the batch may fail
-    singles = [np.asarray(fn(*(p[i] for p in pairs)), float) for i in range(count)]
+    singles = [np.asarray(fn(*(b[i] for b in samples)), float) for i in range(count)]
     try:
-        together = np.asarray(fn(*pairs), float)
+        together = np.asarray(fn(*samples), float)
     except (ValueError, TypeError, IndexError):
         return False
     if together.shape != (count, *singles[0].shape):
