@@ -298,12 +298,12 @@ class Scenario:
             stated = ("n_steps", "dt", "noise_var", "u_max")
             seen = replace(problem, **{k: changes[k] for k in stated if k in changes})
             base.update(problem_defaults(seen))
-        merged = {**base, **dict(problem.settings), **changes}
+        given = {**dict(problem.settings), **changes}
+        merged = {**base, **given}
         if (  # the near-linear spread is the ARX + MLP model's (problem_defaults)
-            fit
+            "z0_bound" in base  # fitted: only problem_defaults gives it here
+            and "z0_bound" not in given
             and merged.get("approximator") != FITTED_APPROXIMATOR
-            and "z0_bound" in base
-            and "z0_bound" not in {**dict(problem.settings), **changes}
         ):
             merged["z0_bound"] = preset.Z0_BOUND
         if fit and (merged.get("horizon") or 1) > 1 and "problem" not in changes:
