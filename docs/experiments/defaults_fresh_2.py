@@ -26,6 +26,7 @@ import dualadapt as da
 sys.path.insert(0, os.path.dirname(__file__))
 from defaults_unseen import _problem  # noqa: E402
 from defaults_unseen import main as unseen_main  # noqa: E402
+from predictive_unseen import _position  # noqa: E402
 
 SEED = 4000
 _SOURCE = "ours (docs/experiments/defaults_fresh_2.py)"
@@ -45,10 +46,6 @@ def _duffing(t, x, u, params):
     pos, vel = x[..., 0], x[..., 1]
     acc = u[..., 0] - 0.8 * vel - 2.0 * pos - 5.0 * pos**3
     return np.stack([vel, acc], axis=-1)
-
-
-def _position(t, x, u, params):
-    return np.asarray(x, float)[..., :1]
 
 
 def duffing(dt):
