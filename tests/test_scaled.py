@@ -291,7 +291,7 @@ def test_the_horizon_rule_reads_an_unstable_plant_only_while_it_is_in_range():
     (at the default fraction 0.3, j = 1)."""
     from tests.test_study import RUNAWAY
 
-    kw = {"max_horizon": 200, "fraction": 0.8, "window": 200}
+    kw = {"max_horizon": 200, "fraction": 0.8, "reach": 0.8, "window": 200}
     assert da.horizon_for_problem(RUNAWAY, y_range=0.06, **kw) == 3
     assert da.horizon_for_problem(RUNAWAY, **kw) > 150
 
@@ -428,9 +428,10 @@ def test_the_gain_prior_takes_the_step_tests_sign_and_tracks_a_reversed_plant():
         assert rms_ratio < 0.3, (problem.name, rms_ratio)
 
 
-def test_the_gain_prior_stays_off_where_the_step_test_shows_a_small_gain():
+def test_a_small_one_step_gain_gives_the_measured_gain_as_the_prior():
     """A plant whose input u_max caps far below the reference's range: the
-    test's normalised gain is below 1/3, and B_0 would overstate it."""
+    test's normalised gain is below 1/3, B_0 would overstate it tenfold, and
+    the prior is the gain itself: G0 = b_0 s_y / s_u is the plant's 0.01."""
 
     def weak(dt):
         return da.affine_plant(
@@ -441,7 +442,60 @@ def test_the_gain_prior_stays_off_where_the_step_test_shows_a_small_gain():
     sc = da.Scenario.for_problem(pr)
     # u_max = 10 moves y by 0.1 in one sample, a tenth of s_y = 1
     np.testing.assert_allclose(sc.scales.u_scale, [10.0])
-    assert sc.horizon == 1 and sc.gain_prior == 0.0
+    assert sc.horizon == 1 and sc.gain_prior == pytest.approx(0.1, rel=1e-3)
+    np.testing.assert_allclose(sc.gain_prior * sc.nominal_gain(), [[0.01]], rtol=1e-3)
+
+
+def _two_channel(gains):
+    """y_{k+1} = 0.9 y_k + G u_k on two outputs, G fixed."""
+    G = np.asarray(gains, float)
+
+    def plant(dt):
+        return da.affine_plant(
+            lambda x: 0.9 * x,
+            lambda x: np.broadcast_to(G, (*np.shape(x)[:-1], 2, 2)),
+            s=2,
+            dt=dt,
+        )
+
+    return plant
+
+
+def _two_channel_reference(n_samples, dt):
+    t = np.arange(n_samples)
+    return np.stack([np.sin(2 * np.pi * t / 40), np.cos(2 * np.pi * t / 40)])
+
+
+@pytest.mark.parametrize(
+    "gains, expected",
+    [
+        ([[0.5, 0.0], [0.0, 0.04]], 0.04 * 5.0 / 1.0),  # the weak channel's gain
+        ([[-0.5, 0.0], [0.0, -0.5]], -1.0),  # both within a factor of three
+        ([[0.5, 0.0], [0.0, -0.04]], 0.0),  # the diagonal's signs differ
+    ],
+)
+def test_the_mimo_gain_prior_reads_the_weakest_channel(gains, expected):
+    """On two decoupled channels with u_max = 5 and s_y = 1, the normalised
+    diagonal is 5 g_i where it is under one (u_max caps s_u there): b_0 is
+    the least of them where one is under 1/3, +-1 where none is, 0 where
+    the signs differ."""
+    pr = da.Problem(
+        name="two-channel",
+        plant=_two_channel(gains),
+        reference=_two_channel_reference,
+        s=2,
+        n=1,
+        p=0,
+        dt=1.0,
+        n_steps=80,
+        noise_var=1e-4,
+        u_max=5.0,
+        source="ours (tests/test_scaled.py)",
+        x0=(0.0, 0.0),
+    )
+    sc = da.Scenario.for_problem(pr)
+    assert sc.horizon == 1
+    assert sc.gain_prior == pytest.approx(expected, rel=1e-3, abs=1e-12)
 
 
 def test_a_step_test_that_moves_nothing_warns():

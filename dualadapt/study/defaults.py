@@ -55,10 +55,14 @@ derives the scale-dependent settings from what a problem states:
   G~ = b_0 S_y S_u^-1, the gain of one normalised unit, which RLS-CE
   starts from too: b_0 = +-1, the sign of the step test's one-step gain,
   where its diagonal has one sign and is at least a third of one
-  normalised unit on every channel; else (a plant whose inputs act mostly
-  across channels, a gain that u_max caps well below the reference's
-  range, or H > 1, where the one-step gain is a fraction of S_H) b_0 = 0
-  and the model starts from the networks' own G~.
+  normalised unit on every channel. Where u_max caps s_u, so that the
+  diagonal is smaller (one sign, some channel under a third), B_0 would
+  overstate the gain more than threefold and b_0 is the test's own gain
+  instead, the diagonal's entry of least size with its sign (on a SISO
+  plant G~ starts at the one-step gain the test measured). Else (a plant
+  whose inputs act mostly across channels, or H > 1, where the one-step
+  gain is a fraction of S_H) b_0 = 0 and the model starts from the
+  networks' own G~.
 
 A problem that sets a field in its ``settings`` keeps it (the paper's
 problem keeps the paper's preset: no scales, H = 1, the MLPs), and so does a
@@ -302,9 +306,11 @@ WRONG_WAY_MOVES = 4
 #: The input penalty q2 per move there (the same study).
 WRONG_WAY_Q2 = 1.0
 
-#: The gain prior's test: the step test's normalised one-step gain is at
-#: least this on every channel's diagonal (B_0 within a factor of three of
-#: it; chosen on seed 1000: docs/reproduction.md).
+#: The gain prior's test: where the step test's normalised one-step gain is
+#: at least this on every channel's diagonal, b_0 = +-1 (B_0 within a factor
+#: of three of it; chosen on seed 1000), below it the measured gain (chosen
+#: on the random mechanical plants of seed 6000, checked on seed 6001:
+#: docs/reproduction.md, "The gain prior").
 GAIN_PRIOR_MATCH = 1.0 / 3.0
 
 
@@ -380,11 +386,16 @@ def normalised_gain_diagonal(scales: SignalScales, S_1: np.ndarray) -> np.ndarra
 def _gain_prior(scales: SignalScales, S_1: np.ndarray) -> float:
     """b_0 = +-1 where the normalised one-step gain's diagonal has one sign
     and at least GAIN_PRIOR_MATCH in size on every channel (so that
-    b_0 S_y S_u^-1 is the step test's gain to a factor of three), else 0."""
+    b_0 S_y S_u^-1 is the step test's gain to a factor of three); where it
+    has one sign but is smaller somewhere, its entry of least size, with
+    the sign, to three significant digits (the test's gain); else 0."""
     d = normalised_gain_diagonal(scales, S_1)
     for sign in (1.0, -1.0):
-        if np.all(sign * d >= GAIN_PRIOR_MATCH):
-            return sign
+        if np.all(sign * d > 0.0):
+            least = float(np.min(sign * d))
+            if least >= GAIN_PRIOR_MATCH:
+                return sign
+            return sign * float(f"{least:.3g}")
     return 0.0
 
 
