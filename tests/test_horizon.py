@@ -16,6 +16,7 @@ import dualadapt as da
 from dualadapt.problems import PROBLEMS
 from dualadapt.study.horizon import (
     _FRACTION,
+    _REACH,
     DEFAULT_WINDOW,
     held_step_response,
     horizon_for_problem,
@@ -73,11 +74,15 @@ def problem(plant, dt=1.0, u_max=None, x0=None, p=0, params=()):
     )
 
 
-def rule(r, fraction=_FRACTION):
-    """The module's gain-per-sample rule on a response r_1 ... r_W:
-    the first j with r_j / j >= fraction max_i r_i / i."""
+def rule(r, fraction=_FRACTION, reach=_REACH):
+    """The module's gain-per-sample rule on a response r_1 ... r_W: 1 where
+    r_1 >= fraction max_i r_i / i, else the first j >= 2 with
+    r_j / j >= reach max_i r_i / i."""
     per_sample = np.abs(r) / np.arange(1, r.size + 1)
-    return int(np.flatnonzero(per_sample >= fraction * per_sample.max())[0]) + 1
+    best = per_sample.max()
+    if per_sample[0] >= fraction * best:
+        return 1
+    return int(np.flatnonzero(per_sample[1:] >= reach * best)[0]) + 2
 
 
 # -- held_step_response ---------------------------------------------------------
@@ -148,15 +153,19 @@ def test_relative_degree_one_plants_get_one():
 
 
 def test_double_integrator_grows_to_the_cap():
-    """r_j / j = b dt^2 j / 2 grows over the whole window, so the rule picks
-    j = ceil(0.3 W) (60 for W = 199), and ceil(0.8 W) = 160 at fraction 0.8,
-    which the cap cuts."""
+    """r_j / j = b dt^2 j / 2 grows over the whole window, so r_1 is 1 / W of
+    the best and the rule picks j = ceil(0.2 W) (40 for W = 199); with one
+    threshold of 0.3 (reach = fraction) ceil(0.3 W) = 60, and ceil(0.8 W) =
+    160 at 0.8, which the cap cuts."""
     pr = problem(double_integrator_plant, dt=0.1, u_max=2.0)
     r = 0.01 * np.arange(1, 200) ** 2  # b dt^2 j^2 / 2, b = 2, dt = 0.1
-    assert _FRACTION == 0.3 and rule(r) == 60 and rule(r, 0.8) == 160
-    assert horizon_for_problem(pr, window=199, max_horizon=500) == 60
-    assert horizon_for_problem(pr, window=199, max_horizon=500, fraction=0.8) == 160
-    assert horizon_for_problem(pr, window=199, fraction=0.8) == 60  # the cap
+    assert (_FRACTION, _REACH) == (0.3, 0.2)
+    assert rule(r) == 40 and rule(r, 0.3, 0.3) == 60 and rule(r, 0.8, 0.8) == 160
+    assert horizon_for_problem(pr, window=199, max_horizon=500) == 40
+    assert horizon_for_problem(pr, window=199, max_horizon=500, reach=0.3) == 60
+    both = {"fraction": 0.8, "reach": 0.8}
+    assert horizon_for_problem(pr, window=199, max_horizon=500, **both) == 160
+    assert horizon_for_problem(pr, window=199, **both) == 60  # the cap
     assert horizon_for_problem(pr, window=199, max_horizon=25) == 25
     assert horizon_for_problem(pr, window=199, max_horizon=500, fraction=0.5) == rule(
         r, 0.5
@@ -167,15 +176,30 @@ def test_double_integrator_grows_to_the_cap():
 def test_pendulum_horizon_from_the_linearised_response():
     """Seen: r_j / j relative to its peak (j = 5) is 0.35, 0.64, 0.85, ...:
     H = 1 at the fraction 0.3 (u_k shows in y_{k+1} with a third of the
-    best gain per sample), H = 3 at 0.8."""
+    best gain per sample); at 0.8, H = 2 with the reach 0.2 and 3 with the
+    reach 0.8."""
     pr = PROBLEMS["pendulum"]
     r = pendulum_linear_response(np.arange(1, 201), pr.dt)
     H = rule(r)
-    assert H == 1 and rule(r, 0.8) == 3
-    assert horizon_for_problem(pr, amplitude=1e-4, fraction=0.8) == 3
+    assert H == 1 and rule(r, 0.8) == 2 and rule(r, 0.8, 0.8) == 3
+    assert horizon_for_problem(pr, amplitude=1e-4, fraction=0.8) == 2
+    assert horizon_for_problem(pr, amplitude=1e-4, fraction=0.8, reach=0.8) == 3
     assert horizon_for_problem(pr, amplitude=1e-4) == H
     assert horizon_for_problem(pr) == H  # the default step, u_max / 2, too
     assert horizon_for_problem(pr, amplitude=1e-4, fraction=0.95) == rule(r, 0.95)
+
+
+@pytest.mark.parametrize("dt, want, single", [(0.05, 2, 3), (0.03, 3, 5), (0.02, 5, 7)])
+def test_pendulum_sampled_faster_looks_as_far_as_the_reach(dt, want, single):
+    """Sampled faster than the library's dt, r_1 is under 0.3 of the best
+    gain per sample (0.12, 0.07 and 0.05 on the closed form), and H is the
+    first j >= 2 at which r_j / j reaches 0.2 of it; the single threshold
+    0.3 (reach = fraction) looks further."""
+    pr = PROBLEMS["pendulum"]
+    r = pendulum_linear_response(np.arange(1, 101), dt)
+    assert rule(r) == want and rule(r, 0.3, 0.3) == single
+    assert horizon_for_problem(pr, dt, amplitude=1e-4) == want
+    assert horizon_for_problem(pr, dt, amplitude=1e-4, reach=0.3) == single
 
 
 def test_wrong_way_plant_reaches_past_the_sign_change():
@@ -232,6 +256,8 @@ def test_quadruple_tank_phases():
         ({"fraction": 1.5}, "fraction"),
         ({"fraction": 0.0}, "fraction"),
         ({"fraction": -0.2}, "fraction"),
+        ({"reach": 0.0}, "reach"),
+        ({"reach": 0.5}, "reach"),  # above the fraction, 0.3
         ({"window": 0}, "window"),
         ({"amplitude": 0.0}, "amplitude"),
         ({"amplitude": -1.0}, "amplitude"),

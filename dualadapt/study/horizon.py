@@ -9,8 +9,11 @@ up to ``max_horizon`` samples and reads two time scales off the response
 
 - the **gain per sample** r_j / j: a plant of relative degree 1 (an
   integrator, a lag) gains most at j = 1, one of relative degree 2 (a
-  sampled mass or pendulum) only after a fraction of its period. H is
-  the first j at which r_j / j reaches ``fraction`` of its largest value;
+  sampled mass or pendulum) only after a fraction of its period. H is 1
+  where r_1 reaches ``fraction`` of the largest r_j / j (u_k shows in
+  y_{k+1} well enough for the one-step law); else the first j >= 2 at
+  which r_j / j reaches ``reach`` of it (a held input over more samples
+  than that is sluggish);
 - a **wrong-way response**: where the step-response matrix S_j (s x s,
   dy_{k+j}/du held) changes the sign of its determinant between j = 1 and
   the end of the window (for s = 1, the response changes sign), the plant
@@ -50,8 +53,14 @@ _OWNER = "horizon_for_problem"
 #: The longest horizon the rule picks (samples).
 DEFAULT_MAX_HORIZON = 60
 
-#: Share of the largest gain per sample that sets H.
+#: Share of the largest gain per sample that r_1 must reach for H = 1
+#: (chosen on the plants of docs/experiments/defaults_unseen.py).
 _FRACTION = 0.3
+
+#: Share of it that sets H where H > 1 (chosen on the random mechanical
+#: plants of seed 6000, checked on seed 6001:
+#: docs/experiments/horizon_fraction.py, docs/reproduction.md).
+_REACH = 0.2
 
 #: Samples of the held-step response the rule reads (window).
 DEFAULT_WINDOW = 100
@@ -125,6 +134,7 @@ def horizon_for_problem(
     *,
     max_horizon: int = DEFAULT_MAX_HORIZON,
     fraction: float = _FRACTION,
+    reach: float = _REACH,
     window: int = DEFAULT_WINDOW,
     amplitude=None,
     y_range: float | None = None,
@@ -139,7 +149,12 @@ def horizon_for_problem(
     max_horizon : int
         The longest H (default :data:`~dualadapt.study.DEFAULT_MAX_HORIZON`).
     fraction : float
-        Share of the largest gain per sample that sets H (0 < fraction <= 1).
+        Share of the largest gain per sample that r_1 must reach for H = 1
+        (0 < fraction <= 1; default 0.3).
+    reach : float
+        Where H > 1, the share of it that sets H: the first j >= 2 with
+        r_j / j >= reach max_j r_j / j (0 < reach <= fraction; default 0.2;
+        ``reach=fraction``: one threshold for both).
     window : int
         Samples of the held-step response read (default 100).
     amplitude : float, optional
@@ -169,6 +184,9 @@ def horizon_for_problem(
     fraction = check_positive_real(fraction, "fraction", _OWNER)
     if fraction > 1:
         raise parameter_error("fraction", _OWNER, "be <= 1", fraction)
+    reach = check_positive_real(reach, "reach", _OWNER)
+    if reach > fraction:
+        raise parameter_error("reach", _OWNER, f"be <= fraction = {fraction:g}", reach)
     if not isinstance(problem, Problem):
         raise parameter_error(
             "problem", _OWNER, "be a dualadapt Problem", problem, TypeError
@@ -180,7 +198,7 @@ def horizon_for_problem(
         y_range = check_positive_real(y_range, "y_range", _OWNER)
     S = held_step_response(problem, dt, n_samples=window, amplitude=a)
     return horizon_from_response(
-        S, a, max_horizon=max_horizon, fraction=fraction, y_range=y_range
+        S, a, max_horizon=max_horizon, fraction=fraction, reach=reach, y_range=y_range
     )
 
 
@@ -190,6 +208,7 @@ def horizon_from_response(
     *,
     max_horizon: int = DEFAULT_MAX_HORIZON,
     fraction: float = _FRACTION,
+    reach: float = _REACH,
     y_range: float | None = None,
 ) -> int:
     """The rule of :func:`horizon_for_problem` on a held-step response.
@@ -203,7 +222,7 @@ def horizon_from_response(
         :func:`held_step_response` at the step ``amplitude``.
     amplitude : float
         The held step a that S was made with.
-    max_horizon, fraction, y_range
+    max_horizon, fraction, reach, y_range
         As for :func:`horizon_for_problem` (checked there).
 
     Returns
@@ -221,8 +240,10 @@ def horizon_from_response(
             r_i = r_i[: out[0] + 1] if out.size else r_i
         if r_i.max() > 0:  # an input that moves nothing has no time scale
             per_sample = r_i / j[: r_i.size]
-            first = np.argmax(per_sample >= fraction * per_sample.max())
-            horizons.append(int(first) + 1)
+            best = per_sample.max()
+            if per_sample[0] < fraction * best:  # u_k barely shows in y_{k+1}
+                first = np.argmax(per_sample[1:] >= reach * best)
+                horizons.append(int(first) + 2)
     settled = wrong_way_sample(S)
     if settled is not None:
         horizons.append(settled)
