@@ -202,6 +202,16 @@ def test_pendulum_sampled_faster_looks_as_far_as_the_reach(dt, want, single):
     assert horizon_for_problem(pr, dt, amplitude=1e-4, reach=0.3) == single
 
 
+def test_a_fraction_below_the_reach_takes_it_as_the_reach():
+    """reach left at its default is min(0.2, fraction): a caller's fraction
+    of 0.1 is one threshold for both (the double integrator's r_j / j = j / W
+    reaches 0.1 at j = ceil(0.1 W) = 20 for W = 199)."""
+    pr = problem(double_integrator_plant, dt=0.1, u_max=2.0)
+    r = 0.01 * np.arange(1, 200) ** 2
+    assert rule(r, 0.1, 0.1) == 20
+    assert horizon_for_problem(pr, window=199, fraction=0.1) == 20
+
+
 def test_wrong_way_plant_reaches_past_the_sign_change():
     """r_j / j peaks at j = 1 (0.5), so the gain rule alone gives 1; the step
     response takes its final sign at j = 5, which sets H."""

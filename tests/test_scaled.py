@@ -287,8 +287,9 @@ def test_the_horizon_rule_reads_an_unstable_plant_only_while_it_is_in_range():
     """y_{k+1} = 1.2 y_k + u_k held at a = 0.01: r_j = sum_{m<j} 1.2^m grows
     without bound, so over the whole window the gain per sample peaks at its
     end; read while a r_j <= 0.06 (through j = 5, r_5 = 7.44) it is
-    [1, 1.1, 1.213, 1.342, 1.488], and 0.8 of 1.488 is first reached at j = 3
-    (at the default fraction 0.3, j = 1)."""
+    [1, 1.1, 1.213, 1.342, 1.488], and with one threshold of 0.8 (fraction
+    and reach) 0.8 of 1.488 is first reached at j = 3 (at the default
+    fraction 0.3, j = 1)."""
     from tests.test_study import RUNAWAY
 
     kw = {"max_horizon": 200, "fraction": 0.8, "reach": 0.8, "window": 200}
@@ -470,15 +471,20 @@ def _two_channel_reference(n_samples, dt):
     "gains, expected",
     [
         ([[0.5, 0.0], [0.0, 0.04]], 0.04 * 5.0 / 1.0),  # the weak channel's gain
+        ([[-0.5, 0.0], [0.0, -0.04]], -0.04 * 5.0),  # with its sign
+        ([[0.5, 0.0], [0.0, 0.0123456]], 0.0617),  # 5 x 0.0123456, 3 digits
         ([[-0.5, 0.0], [0.0, -0.5]], -1.0),  # both within a factor of three
         ([[0.5, 0.0], [0.0, -0.04]], 0.0),  # the diagonal's signs differ
+        ([[0.02, 0.5], [0.5, 0.02]], 0.0),  # across channels, s_u = 2 < u_max
     ],
 )
 def test_the_mimo_gain_prior_reads_the_weakest_channel(gains, expected):
-    """On two decoupled channels with u_max = 5 and s_y = 1, the normalised
-    diagonal is 5 g_i where it is under one (u_max caps s_u there): b_0 is
-    the least of them where one is under 1/3, +-1 where none is, 0 where
-    the signs differ."""
+    """With u_max = 5 and s_y = 1, s_u,i = min(u_max, 1 / max_o |g_oi|): on
+    decoupled channels the normalised diagonal is 5 g_i where u_max caps
+    s_u: b_0 is the least of them (three digits) where one is under 1/3,
+    +-1 where none is, 0 where the signs differ; on coupled ones whose
+    scale is not capped (s_u = 2) the small diagonal, 0.04, says that the
+    inputs act across channels, and b_0 is 0."""
     pr = da.Problem(
         name="two-channel",
         plant=_two_channel(gains),
@@ -495,7 +501,7 @@ def test_the_mimo_gain_prior_reads_the_weakest_channel(gains, expected):
     )
     sc = da.Scenario.for_problem(pr)
     assert sc.horizon == 1
-    assert sc.gain_prior == pytest.approx(expected, rel=1e-3, abs=1e-12)
+    assert sc.gain_prior == pytest.approx(expected, rel=1e-12, abs=1e-12)
 
 
 def test_a_step_test_that_moves_nothing_warns():

@@ -10,18 +10,24 @@ H is 1, UKF-Dual's median cost over RLS-CE's for three rules of b_0:
 
 - ``zero below``: +-1 where |d| >= 1/3, else 0 (the rule before);
 - ``measured``: d itself on every plant;
-- ``measured below``: +-1 where |d| >= 1/3, else d (the defaults now).
+- ``measured below``: +-1 where |d| >= 1/3, else d (the defaults now, which
+  round d to three significant digits; d is used unrounded here).
 
 and prints the geometric mean of the ratios over the plants, the number
-above 1.2 (the issue's goal) and the largest. Diverged trials count as inf.
+above 1.2 (the issue's goal) and the largest. Diverged trials count as inf;
+a plant where RLS-CE's median is inf (every ratio 0) is left out of the
+summary.
 ``--set earlier`` runs the same on the plants the defaults were checked on
 before (each on its own study's seed): the library's pendulum, the
 issue's pendulum at dt = 0.2 s (``pendulum_dt.py``) and the plants of
 ``defaults_unseen.py``, ``defaults_fresh.py`` and ``defaults_fresh_2.py``
 whose H is 1 and which are SISO.
 
-    python docs/experiments/gain_prior_small_gain.py [--seed 6000] [--trials 50]
-        [--set mechanical|earlier]
+    python docs/experiments/gain_prior_small_gain.py [--seed 6000] [--plants 40]
+        [--trials 50] [--jobs 2] [--set mechanical|earlier]
+
+(``--seed`` and ``--plants`` draw the mechanical plants; ``--set earlier``
+runs each plant on its own study's seed.)
 """
 
 from __future__ import annotations
@@ -99,7 +105,8 @@ def main(argv=None) -> None:
             settings = {"UKF-Dual": {"scenario": {"gain_prior": b0}}}
             result = da.run_study(scenario, ["UKF-Dual"], settings=settings, **run)
             row.append(result.median_diverged_as_inf("UKF-Dual") / rls)
-        ratios.append(row)
+        if np.isfinite(rls):
+            ratios.append(row)
         print(
             f"| {problem.name} | {d:.2f} | "
             + " | ".join(f"{r:.2f}" for r in row)

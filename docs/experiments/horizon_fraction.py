@@ -9,13 +9,15 @@ rule took the first j at which r_j / j reaches 0.3 as H; the reach, 0.2,
 now sets H where H > 1. Here the question is asked of plants that no rule
 had seen: ``--plants`` SISO relative-degree-2 plants, x'' + 2 zeta w_n x' +
 w_n^2 f(x) = u with the position measured, drawn from the seed (6000, the
-choice of the reach, and 6001, its check; used by no other study):
+choice of the reach, and 6001, its check; no other study uses them but
+``gain_prior_small_gain.py``, which draws the same plants):
 
-- f linear, a pendulum's sin, or a hardening spring x + c3 x^3;
+- f linear, a pendulum's sin, or a hardening spring x + c3 x^3, c3 in
+  [1, 5];
 - natural frequency w_n in [0.5, 4] rad/s (log-uniform), damping ratio in
   [0.05, 1.2], and 6 to 80 samples per natural period (log-uniform);
 - a sine reference of amplitude 0.3 to 0.8 and period 1.5 to 4 natural
-  periods, over three periods (150 to 400 samples);
+  periods, over three of its periods, clipped to 150 to 400 samples;
 - u_max 2 to 6 times the static force the reference's peak needs; output
   noise sigma 0.5% to 2% of the amplitude; x0 = 0.
 

@@ -55,14 +55,14 @@ derives the scale-dependent settings from what a problem states:
   G~ = b_0 S_y S_u^-1, the gain of one normalised unit, which RLS-CE
   starts from too: b_0 = +-1, the sign of the step test's one-step gain,
   where its diagonal has one sign and is at least a third of one
-  normalised unit on every channel. Where u_max caps s_u, so that the
-  diagonal is smaller (one sign, some channel under a third), B_0 would
+  normalised unit on every channel. Where u_max caps s_u on the channels
+  where the diagonal is smaller (one sign, under a third), B_0 would
   overstate the gain more than threefold and b_0 is the test's own gain
   instead, the diagonal's entry of least size with its sign (on a SISO
   plant G~ starts at the one-step gain the test measured). Else (a plant
-  whose inputs act mostly across channels, or H > 1, where the one-step
-  gain is a fraction of S_H) b_0 = 0 and the model starts from the
-  networks' own G~.
+  whose inputs act mostly across channels, so that the diagonal is small
+  under an uncapped scale, or H > 1, where the one-step gain is a fraction
+  of S_H) b_0 = 0 and the model starts from the networks' own G~.
 
 A problem that sets a field in its ``settings`` keeps it (the paper's
 problem keeps the paper's preset: no scales, H = 1, the MLPs), and so does a
@@ -131,7 +131,7 @@ def problem_scales(
     to cover the reference's range; it is the order of magnitude of the
     gain that a step test before commissioning gives, not its value (the
     weights start at zero mean; the gain prior of :func:`problem_defaults`
-    uses the step test's sign).
+    uses the step test's sign, and its size where u_max caps s_u).
 
     Parameters
     ----------
@@ -360,7 +360,7 @@ def _fitted(problem: Problem, dt: float) -> tuple:
     wrong_way = wrong_way_sample(S) is not None
     index = step_nonlinearity(problem, dt, response=S, scales=scales)
     near_linear = index <= NEAR_LINEAR_TOLERANCE
-    gain_prior = _gain_prior(scales, S[0]) if H == 1 else 0.0
+    gain_prior = _gain_prior(scales, S[0], problem.u_max) if H == 1 else 0.0
     return scales, H, gain_prior, wrong_way, near_linear
 
 
@@ -383,19 +383,27 @@ def normalised_gain_diagonal(scales: SignalScales, S_1: np.ndarray) -> np.ndarra
     return np.diag(S_1) * scales.u_scale / scales.y_scale
 
 
-def _gain_prior(scales: SignalScales, S_1: np.ndarray) -> float:
+def _gain_prior(scales: SignalScales, S_1: np.ndarray, u_max) -> float:
     """b_0 = +-1 where the normalised one-step gain's diagonal has one sign
     and at least GAIN_PRIOR_MATCH in size on every channel (so that
     b_0 S_y S_u^-1 is the step test's gain to a factor of three); where it
-    has one sign but is smaller somewhere, its entry of least size, with
-    the sign, to three significant digits (the test's gain); else 0."""
+    has one sign but is smaller on channels whose input scale u_max caps,
+    its entry of least size, with the sign, to three significant digits
+    (the test's gain); else 0 (a small diagonal under an uncapped scale:
+    the inputs act mostly across channels)."""
     d = normalised_gain_diagonal(scales, S_1)
+    capped = (
+        np.zeros(d.shape, bool)
+        if u_max is None
+        else scales.u_scale >= float(u_max) * (1.0 - 1e-9)
+    )
     for sign in (1.0, -1.0):
         if np.all(sign * d > 0.0):
-            least = float(np.min(sign * d))
-            if least >= GAIN_PRIOR_MATCH:
+            small = sign * d < GAIN_PRIOR_MATCH
+            if not small.any():
                 return sign
-            return sign * float(f"{least:.3g}")
+            if np.all(capped[small]):
+                return sign * float(f"{np.min(sign * d):.3g}")
     return 0.0
 
 

@@ -134,7 +134,7 @@ def horizon_for_problem(
     *,
     max_horizon: int = DEFAULT_MAX_HORIZON,
     fraction: float = _FRACTION,
-    reach: float = _REACH,
+    reach: float | None = None,
     window: int = DEFAULT_WINDOW,
     amplitude=None,
     y_range: float | None = None,
@@ -151,10 +151,10 @@ def horizon_for_problem(
     fraction : float
         Share of the largest gain per sample that r_1 must reach for H = 1
         (0 < fraction <= 1; default 0.3).
-    reach : float
+    reach : float, optional
         Where H > 1, the share of it that sets H: the first j >= 2 with
-        r_j / j >= reach max_j r_j / j (0 < reach <= fraction; default 0.2;
-        ``reach=fraction``: one threshold for both).
+        r_j / j >= reach max_j r_j / j (0 < reach <= fraction; default
+        min(0.2, fraction); ``reach=fraction``: one threshold for both).
     window : int
         Samples of the held-step response read (default 100).
     amplitude : float, optional
@@ -184,6 +184,7 @@ def horizon_for_problem(
     fraction = check_positive_real(fraction, "fraction", _OWNER)
     if fraction > 1:
         raise parameter_error("fraction", _OWNER, "be <= 1", fraction)
+    reach = min(_REACH, fraction) if reach is None else reach
     reach = check_positive_real(reach, "reach", _OWNER)
     if reach > fraction:
         raise parameter_error("reach", _OWNER, f"be <= fraction = {fraction:g}", reach)
@@ -208,7 +209,7 @@ def horizon_from_response(
     *,
     max_horizon: int = DEFAULT_MAX_HORIZON,
     fraction: float = _FRACTION,
-    reach: float = _REACH,
+    reach: float | None = None,
     y_range: float | None = None,
 ) -> int:
     """The rule of :func:`horizon_for_problem` on a held-step response.
@@ -231,6 +232,7 @@ def horizon_from_response(
         1 <= H <= max_horizon.
     """
     a, window = amplitude, S.shape[0]
+    reach = min(_REACH, fraction) if reach is None else reach
     j = np.arange(1, window + 1)
     horizons = [1]
     for i in range(S.shape[-1]):

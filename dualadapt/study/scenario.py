@@ -178,8 +178,8 @@ class Scenario:
         networks' own. :meth:`for_problem` sets +-1, the sign of the step
         test, where the horizon is 1 and the test's normalised one-step gain
         is within a factor of three of +-I on the diagonal; where it is of
-        one sign but smaller, the diagonal's entry of least size (the gain
-        the test measured); else 0
+        one sign but smaller on channels whose input scale u_max caps, the
+        diagonal's entry of least size (the gain the test measured); else 0
         (:func:`~dualadapt.study.problem_defaults`).
     moves : int
         Free inputs along the predictive law's horizon (ours; default 1:
