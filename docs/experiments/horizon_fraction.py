@@ -39,6 +39,8 @@ from __future__ import annotations
 import argparse
 import importlib
 import math
+import os
+import sys
 
 import control as ct
 import numpy as np
@@ -46,9 +48,13 @@ import numpy as np
 import dualadapt as da
 from dualadapt.study.horizon import (
     DEFAULT_WINDOW,
+    gain_per_sample,
     held_step_response,
     step_amplitude,
 )
+
+sys.path.insert(0, os.path.dirname(__file__))
+from predictive_unseen import _position  # noqa: E402
 
 SEED = 6000
 HORIZONS = (1, 2, 3)
@@ -71,10 +77,6 @@ def _rhs(t, x, u, params):
         spring = pos
     acc = u[..., 0] - 2.0 * zeta * wn * vel - wn**2 * spring
     return np.stack([vel, acc], axis=-1)
-
-
-def _position(t, x, u, params):
-    return np.asarray(x, float)[..., :1]
 
 
 def plant(dt, wn=1.0, zeta=0.5, c3=0.0, kind=0, amp=0.5, period=10.0):
@@ -140,26 +142,27 @@ def draw_plants(count: int, seed: int = SEED) -> list[da.Problem]:
     return problems
 
 
+def _y_range(problem: da.Problem) -> float:
+    """The working range the fitted defaults read the step test in: twice
+    the reference's half range."""
+    _, half = _defaults._reference_range(problem, problem.dt)
+    return 2.0 * float(np.max(half))
+
+
 def per_sample_gains(problem: da.Problem) -> np.ndarray:
     """(r_j / j) / max_j (r_j / j), j = 1, 2, ...: the numbers the rule
     compares with its fraction, read in range as the fitted defaults read
     them."""
     a = step_amplitude(problem)
     S = held_step_response(problem, problem.dt, n_samples=DEFAULT_WINDOW, amplitude=a)
-    _, half = _defaults._reference_range(problem, problem.dt)
-    r = np.abs(S[:, :, 0]).max(axis=-1)
-    out = np.flatnonzero(a * r > 2.0 * float(np.max(half)))
-    r = r[: out[0] + 1] if out.size else r
-    per_sample = r / np.arange(1, r.size + 1)
+    per_sample = gain_per_sample(S, a, y_range=_y_range(problem))
     return per_sample / per_sample.max()
 
 
 def one_threshold_horizon(problem: da.Problem) -> int:
     """The rule's H with one threshold, 0.3, for whether and how far to look
     ahead (``reach=fraction``), as it was before the reach."""
-    _, half = _defaults._reference_range(problem, problem.dt)
-    y_range = 2.0 * float(np.max(half))
-    return da.horizon_for_problem(problem, reach=0.3, y_range=y_range)
+    return da.horizon_for_problem(problem, reach=0.3, y_range=_y_range(problem))
 
 
 def scenario_at(problem: da.Problem, horizon: int) -> da.Scenario:

@@ -41,6 +41,7 @@ from .problem import Problem
 __all__ = [
     "DEFAULT_MAX_HORIZON",
     "DEFAULT_WINDOW",
+    "gain_per_sample",
     "held_step_response",
     "horizon_for_problem",
     "horizon_from_response",
@@ -231,17 +232,11 @@ def horizon_from_response(
     int
         1 <= H <= max_horizon.
     """
-    a, window = amplitude, S.shape[0]
     reach = min(_REACH, fraction) if reach is None else reach
-    j = np.arange(1, window + 1)
     horizons = [1]
     for i in range(S.shape[-1]):
-        r_i = np.abs(S[:, :, i]).max(axis=-1)  # the largest over outputs
-        if y_range is not None:  # the response while it stays in range
-            out = np.flatnonzero(a * r_i > y_range)
-            r_i = r_i[: out[0] + 1] if out.size else r_i
-        if r_i.max() > 0:  # an input that moves nothing has no time scale
-            per_sample = r_i / j[: r_i.size]
+        per_sample = gain_per_sample(S, amplitude, i, y_range=y_range)
+        if per_sample.max() > 0:  # an input that moves nothing has no time scale
             best = per_sample.max()
             if per_sample[0] < fraction * best:  # u_k barely shows in y_{k+1}
                 first = np.argmax(per_sample[1:] >= reach * best)
@@ -250,6 +245,39 @@ def horizon_from_response(
     if settled is not None:
         horizons.append(settled)
     return int(min(max(horizons), max_horizon))
+
+
+def gain_per_sample(
+    S: np.ndarray, amplitude: float, i: int = 0, *, y_range: float | None = None
+) -> np.ndarray:
+    """r_j / j of input i: the numbers the rule's fraction and reach read.
+
+    r_j is the largest abs(S_j[o, i]) over outputs o; with ``y_range`` the
+    response is read only up to the first j at which amplitude r_j passes
+    it (as :func:`horizon_for_problem` reads it).
+
+    Parameters
+    ----------
+    S : ndarray, shape (window, s, s)
+        :func:`held_step_response` at the step ``amplitude``.
+    amplitude : float
+        The held step a that S was made with.
+    i : int
+        The input.
+    y_range : float, optional
+        The outputs' working range (None: the whole window).
+
+    Returns
+    -------
+    ndarray, shape (J,)
+        r_j / j for j = 1 ... J, J the window or the first sample out of
+        range.
+    """
+    r_i = np.abs(S[:, :, i]).max(axis=-1)  # the largest over outputs
+    if y_range is not None:  # the response while it stays in range
+        out = np.flatnonzero(amplitude * r_i > y_range)
+        r_i = r_i[: out[0] + 1] if out.size else r_i
+    return r_i / np.arange(1, r_i.size + 1)
 
 
 def wrong_way_sample(S: np.ndarray) -> int | None:
