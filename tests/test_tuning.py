@@ -550,3 +550,37 @@ def test_without_optuna_tune_says_how_to_install_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "optuna", None)  # import optuna fails
     with pytest.raises(ImportError, match=r'pip install "dualadapt\[tune\]"'):
         da.tune(INTEGRATOR, ["STR"], budget=1, trials=1, jobs=1)
+
+
+def test_tpe_models_from_the_fifth_evaluation():
+    """Evaluations 2-4 are the random start-up draws, from the fifth TPE's.
+
+    Optuna's own RandomSampler, seeded as ``tune`` seeds each evaluation,
+    gives the start-up draws; the fifth evaluation is not that draw.
+    """
+    optuna = pytest.importorskip("optuna")
+    res = da.tune(INTEGRATOR, ["STR"], budget=6, trials=2, jobs=1)
+    lams = [h["setting"]["controller"].get("lam") for h in res.history["STR"]]
+    assert lams[0] is None  # the default
+
+    def random_lam(evaluation):
+        seed = tuning._sampler_seed(tuning.TUNING_SEED, "STR", evaluation)
+        study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed))
+        return study.ask().suggest_float("lam", 0.9, 0.9999)
+
+    for evaluation in (1, 2, 3):
+        assert lams[evaluation] == random_lam(evaluation)
+    assert lams[4] != random_lam(4)
+
+
+def test_a_journal_of_the_old_sampler_is_refused(tmp_path, monkeypatch):
+    """A journal written with Optuna's 10 start-up trials does not resume."""
+    pytest.importorskip("optuna")
+    old = {"name": "TPESampler", "n_startup_trials": 10}
+    monkeypatch.setattr(tuning, "_SAMPLER", old)
+    da.tune(INTEGRATOR, ["STR"], budget=1, trials=2, jobs=1, out=tmp_path)
+    monkeypatch.undo()
+    with pytest.raises(
+        montecarlo.ResumeMismatch, match=r"sampler\.n_startup_trials \(10 there, 4 now\)"
+    ):
+        da.tune(INTEGRATOR, ["STR"], budget=2, trials=2, jobs=1, out=tmp_path, resume=True)

@@ -106,9 +106,15 @@ FORBIDDEN_FIELDS = (
 #: The keys of a settings row.
 _ROW_KEYS = ("scenario", "controller")
 
-#: Startup trials of the TPE sampler (its default): random settings, the
-#: default among them, before the sampler models the results.
-_STARTUP_TRIALS = 10
+#: Startup trials of the TPE sampler: random settings, the default among
+#: them, before the sampler models the results. Optuna's default, 10,
+#: left two evaluations of the budget of 12 that the reported tables use
+#: to the model: a random search, which favours the rows with the fewest
+#: dimensions. Four is a
+#: third of that budget (docs/benchmarks.md, "Every row tuned on one
+#: budget"). One number for every budget, so that a longer run continues
+#: a shorter one's draws.
+_STARTUP_TRIALS = 4
 
 #: The sampler, as the journals and the settings file record it.
 _SAMPLER = {"name": "TPESampler", "n_startup_trials": _STARTUP_TRIALS}
@@ -775,7 +781,10 @@ def tune(
     r"""Tune each row with the same budget, on training trials, with Optuna.
 
     For each row an Optuna study (TPE, seeded, so a run is repeatable)
-    makes ``budget`` evaluations. An evaluation runs the row with one
+    makes ``budget`` evaluations: the row's default, then random draws,
+    then from the fifth on TPE's (4 start-up trials where Optuna's
+    default is 10, so that a budget of 12 is not a random search).
+    An evaluation runs the row with one
     setting on trials ``0 .. trials - 1`` of the root ``seed``
     (:func:`~dualadapt.study.run_study` with ``settings``) and scores it
     by the median training cost, a diverged trial counting as inf:
