@@ -581,6 +581,9 @@ def test_a_journal_of_the_old_sampler_is_refused(tmp_path, monkeypatch):
     da.tune(INTEGRATOR, ["STR"], budget=1, trials=2, jobs=1, out=tmp_path)
     monkeypatch.undo()
     with pytest.raises(
-        montecarlo.ResumeMismatch, match=r"sampler\.n_startup_trials \(10 there, 4 now\)"
+        montecarlo.ResumeMismatch,
+        match=r"sampler\.n_startup_trials \(10 there, 4 now\)",
     ):
-        da.tune(INTEGRATOR, ["STR"], budget=2, trials=2, jobs=1, out=tmp_path, resume=True)
+        da.tune(
+            INTEGRATOR, ["STR"], budget=2, trials=2, jobs=1, out=tmp_path, resume=True
+        )
