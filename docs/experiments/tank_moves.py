@@ -15,8 +15,9 @@ This runs, on the held-out trials of seed 0 (docs/benchmarks.md):
   rollouts of 255 sigma points for 9 candidates cost about 4 minutes per
   trial on one core;
 - optionally (``--settings FILE --tuned ROWS``) rows tuned by ``dualadapt
-  tune`` (their settings file), e.g. MRAC tuned at budget 24 as in
-  docs/benchmarks.md ("The same at budget 24").
+  tune`` (their settings file), e.g. MRAC tuned at budget 24 with
+  Optuna's ten start-up trials (docs/benchmarks.md, "With Optuna's ten
+  start-up trials", and its table at commit 5b5c751).
 
 - optionally (``--also ROWS --also-trials N``) more rows on the defaults,
   on the first N trials (the UKF rows' cost), paired with
