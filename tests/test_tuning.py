@@ -566,7 +566,8 @@ def test_tpe_models_from_the_fifth_evaluation():
     def random_lam(evaluation):
         seed = tuning._sampler_seed(tuning.TUNING_SEED, "STR", evaluation)
         study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed))
-        return study.ask().suggest_float("lam", 0.9, 0.9999)
+        lam = tuning.SEARCH_SPACES["STR"][0]  # STR's space: lam first
+        return study.ask().suggest_float(lam.name, lam.low, lam.high)
 
     for evaluation in (1, 2, 3):
         assert lams[evaluation] == random_lam(evaluation)

@@ -185,8 +185,7 @@ def horizon_for_problem(
     fraction = check_positive_real(fraction, "fraction", _OWNER)
     if fraction > 1:
         raise parameter_error("fraction", _OWNER, "be <= 1", fraction)
-    reach = min(_REACH, fraction) if reach is None else reach
-    reach = check_positive_real(reach, "reach", _OWNER)
+    reach = check_positive_real(_resolved_reach(reach, fraction), "reach", _OWNER)
     if reach > fraction:
         raise parameter_error("reach", _OWNER, f"be <= fraction = {fraction:g}", reach)
     if not isinstance(problem, Problem):
@@ -232,12 +231,12 @@ def horizon_from_response(
     int
         1 <= H <= max_horizon.
     """
-    reach = min(_REACH, fraction) if reach is None else reach
+    reach = _resolved_reach(reach, fraction)
     horizons = [1]
     for i in range(S.shape[-1]):
         per_sample = gain_per_sample(S, amplitude, i, y_range=y_range)
-        if per_sample.max() > 0:  # an input that moves nothing has no time scale
-            best = per_sample.max()
+        best = per_sample.max()
+        if best > 0:  # an input that moves nothing has no time scale
             if per_sample[0] < fraction * best:  # u_k barely shows in y_{k+1}
                 first = np.argmax(per_sample[1:] >= reach * best)
                 horizons.append(int(first) + 2)
@@ -245,6 +244,11 @@ def horizon_from_response(
     if settled is not None:
         horizons.append(settled)
     return int(min(max(horizons), max_horizon))
+
+
+def _resolved_reach(reach: float | None, fraction: float) -> float:
+    """``reach``, or its default where None: min(0.2, fraction)."""
+    return min(_REACH, fraction) if reach is None else reach
 
 
 def gain_per_sample(

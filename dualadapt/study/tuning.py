@@ -110,10 +110,9 @@ _ROW_KEYS = ("scenario", "controller")
 #: them, before the sampler models the results. Optuna's default, 10,
 #: left two evaluations of the budget of 12 that the reported tables use
 #: to the model: a random search, which favours the rows with the fewest
-#: dimensions. Four is a
-#: third of that budget (docs/benchmarks.md, "Every row tuned on one
-#: budget"). One number for every budget, so that a longer run continues
-#: a shorter one's draws.
+#: dimensions. Four is a third of that budget (docs/benchmarks.md, "Every
+#: row tuned on one budget"). One number for every budget, so that a
+#: longer run continues a shorter one's draws.
 _STARTUP_TRIALS = 4
 
 #: The sampler, as the journals and the settings file record it.
