@@ -482,3 +482,41 @@ def test_nn_gd_ce_keeps_its_own_spread_on_a_near_linear_plant():
     assert lag.z0_bound == 0.05
     assert da.build_controller("NN-GD-CE", lag).policy.z0_bound == 0.2
     assert da.build_controller("NN-GD-CE", lag, z0_bound=0.1).policy.z0_bound == 0.1
+
+
+# -- the weights' prior where H > 1 (dualadapt.study.defaults) ------------------
+
+
+def test_plants_that_need_a_horizon_start_from_a_narrower_prior():
+    """P0 = LOOKAHEAD_P0 I where the rule's H > 1 (the sampled double
+    integrator at dt = 0.1, van der Pol), the preset's I where H = 1 (a lag,
+    the integrator), the problem's own where it states one (the tanks) and
+    the caller's where given. It reaches the controller's P_0 as
+    p0 diag(prior_variance) of the ARX + MLP model."""
+    from dualadapt import preset
+    from dualadapt.study.defaults import LOOKAHEAD_P0
+
+    assert LOOKAHEAD_P0 == 0.3 and preset.P0 == 1.0
+    di = problem(double_integrator_plant, dt=0.1, u_max=3.0, x0=(0.1, 0.0))
+    fitted = da.study.problem_defaults(di)
+    assert fitted["horizon"] > 1 and fitted["p0"] == LOOKAHEAD_P0
+    sc = da.Scenario.for_problem(di)
+    assert sc.p0 == LOOKAHEAD_P0
+    ctrl = sc.controller()
+    prior = ctrl.core.layout.prior_variance
+    np.testing.assert_array_equal(np.diag(ctrl.core.P0), LOOKAHEAD_P0 * prior)
+    assert da.Scenario.for_problem(di, p0=2.0).p0 == 2.0
+    assert da.Scenario.for_problem(di, fit=False).p0 == preset.P0
+    stated = dataclasses.replace(di, settings=(("p0", 0.05),))
+    assert da.Scenario.for_problem(stated).p0 == 0.05
+    lag = problem(lag_plant, u_max=2.0, x0=(0.1,))
+    assert "p0" not in da.study.problem_defaults(lag)
+    assert da.Scenario.for_problem(lag).p0 == preset.P0
+    for name, p0 in [
+        ("van-der-pol", LOOKAHEAD_P0),  # H = 2
+        ("integrator-unknown-gain", preset.P0),
+        ("pendulum", preset.P0),
+        ("quadruple-tank-min-phase", 0.1),  # their problems state it
+        ("quadruple-tank-non-min-phase", 0.1),
+    ]:
+        assert da.Scenario.for_problem(PROBLEMS[name]).p0 == p0, name

@@ -46,6 +46,18 @@ derives the scale-dependent settings from what a problem states:
   a horizon the caller states), and where the model is not the ARX + MLP
   one (:meth:`~dualadapt.study.scenario.Scenario.for_problem`; the MIMO
   Narendra plant, whose step test looks linear, keeps it so);
+- **the weights' prior, where H > 1**: P0 = ``LOOKAHEAD_P0`` I instead of
+  the preset's I. There s_u is read at S_H, so one normalised unit of input
+  moves the outputs by about one over H samples and by much less in the
+  one sample the model predicts (on the 44 such plants of
+  docs/experiments/lookahead_prior.py the one-step gain was 0.01 to 0.25
+  of a normalised unit, and u_max capped s_u on all but van der Pol),
+  while the gain prior is 0: a prior of variance 1 lets the first
+  corrections put G~ several times that gain off, of either sign, and
+  the law then pushes with u_max the wrong way (the issue's pendulum at
+  dt = 0.05 s is pumped over the top). Where H = 1 the preset's I stays:
+  one normalised unit is the one-step gain there, and the gain prior
+  starts G~ at the measured one;
 - **the noise**: R is the problem's noise variance, or where the problem
   states none, (1e-3 s_y)^2.
 - **the gain prior** (``gain_prior`` of
@@ -93,6 +105,7 @@ from .problem import Problem
 
 __all__ = [
     "FITTED_APPROXIMATOR",
+    "LOOKAHEAD_P0",
     "NEAR_LINEAR_TOLERANCE",
     "NEAR_LINEAR_Z0_BOUND",
     "WRONG_WAY_MOVES",
@@ -299,6 +312,12 @@ def step_nonlinearity(
     return float(np.max(bend[moved] / size[moved]))
 
 
+#: P0 = LOOKAHEAD_P0 I where the horizon rule gives H > 1 (chosen on the
+#: random mechanical plants of seed 6000, checked on seed 6001 and the plants
+#: of docs/experiments/defaults_*.py: docs/reproduction.md, "The weights'
+#: prior where H > 1").
+LOOKAHEAD_P0 = 0.3
+
 #: Free inputs along the horizon on a plant that answers the wrong way
 #: (chosen on seed 1000: docs/reproduction.md, "Moves along the horizon").
 WRONG_WAY_MOVES = 4
@@ -420,8 +439,9 @@ def problem_defaults(problem: Problem, dt: float | None = None) -> dict:
     -------
     dict
         ``scales``, ``horizon``, ``approximator``, ``r`` and ``gain_prior``;
-        on a plant that answers the wrong way also ``moves`` and ``q2``; on
-        one that the step test finds linear, where H = 1, also ``z0_bound``.
+        where H > 1 also ``p0``; on a plant that answers the wrong way also
+        ``moves`` and ``q2``; on one that the step test finds linear, where
+        H = 1, also ``z0_bound``.
     """
     dt = problem.dt if dt is None else float(dt)
     scales, H, gain_prior, wrong_way, near_linear = _fitted(problem, dt)
@@ -435,6 +455,8 @@ def problem_defaults(problem: Problem, dt: float | None = None) -> dict:
         "r": r,
         "gain_prior": gain_prior,
     }
+    if H > 1:  # the one-step gain is a fraction of one normalised unit
+        fitted["p0"] = LOOKAHEAD_P0
     if wrong_way and H > 1:
         fitted["moves"] = min(WRONG_WAY_MOVES, H)
         fitted["q2"] = WRONG_WAY_Q2
