@@ -8,8 +8,9 @@ the model predicts. This script runs UKF-Dual on the fitted defaults with
 P0 = p0 I for each p0 of ``--p0`` (a settings row, so every other default
 is the rule's), and RLS-CE beside it, and prints per plant the rule's H,
 the step test's normalised one-step gain d (the smallest diagonal entry in
-size), RLS-CE's and UKF-Dual's median rms error over the reference's rms
-at each p0 (diverged trials count as inf; their number in brackets), and
+size), whether u_max caps the input's scale s_u (on every input),
+RLS-CE's and UKF-Dual's median rms error over the reference's rms at
+each p0 (diverged trials count as inf; their number in brackets), and
 at the end, per group of plants (H = 1, H > 1), how often each p0 beat the
 preset's p0 = 1 and the geometric mean of its ratio to it.
 
@@ -68,7 +69,13 @@ def one_step_gain(problem: da.Problem, scenario: da.Scenario) -> float:
     return float(np.min(np.abs(normalised_gain_diagonal(scenario.scales, S[0]))))
 
 
-def rms(result, row, energy) -> str:
+def capped_scale(problem: da.Problem, scenario: da.Scenario) -> bool:
+    """Whether u_max caps s_u on every input (``problem_scales``)."""
+    u_scale = np.asarray(scenario.scales.u_scale, dtype=float)
+    return problem.u_max is not None and bool(np.all(u_scale >= problem.u_max))
+
+
+def rms(result, row, energy) -> tuple[str, float]:
     n_div = int(result.diverged[row].sum())
     value = math.sqrt(result.median_diverged_as_inf(row) / energy)
     return f"{value:.3f}" + (f"({n_div})" if n_div else ""), value
@@ -91,8 +98,9 @@ def main(argv=None) -> None:
         plants, seed = named_plants(), NAMED_SEED
     run = dict(trials=args.trials, seed=seed, jobs=args.jobs)
     run["chunk"] = max(1, args.trials // args.jobs)
-    print("| plant | H | d | RLS-CE | " + " | ".join(f"p0 = {v:g}" for v in p0s) + " |")
-    print("|---" * (len(p0s) + 4) + "|")
+    head = "| plant | H | d | s_u capped | RLS-CE | "
+    print(head + " | ".join(f"p0 = {v:g}" for v in p0s) + " |")
+    print("|---" * (len(p0s) + 5) + "|")
     groups = {"H = 1": [], "H > 1": []}
     for problem in plants:
         scenario = da.Scenario.for_problem(problem)
@@ -109,7 +117,10 @@ def main(argv=None) -> None:
             cells.append(text)
         groups["H = 1" if H == 1 else "H > 1"].append(values)
         d = one_step_gain(problem, scenario)
-        row = f"| {problem.name} | {H} | {d:.3f} | " + " | ".join(cells) + " |"
+        capped = "yes" if capped_scale(problem, scenario) else "no"
+        row = (
+            f"| {problem.name} | {H} | {d:.3f} | {capped} | " + " | ".join(cells) + " |"
+        )
         print(row, flush=True)
     if 1.0 not in p0s:
         return

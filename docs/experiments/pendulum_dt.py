@@ -8,7 +8,15 @@ A continuous pendulum (m = 1 kg, l = 1 m, b = 0.5 1/s: a period of 2 s, so
 defaults); prints the median rms error over the reference's rms (diverged
 trials count as inf) and the number diverged.
 
+``--trajectories N`` prints instead, for UKF-Dual at dt = 0.05 s and each
+of the first N trials of the seed, the first sample at which |theta|
+passes pi (over the top) and the first sample from which the input stays
+at +-u_max until then (how the runaways start); ``--p0`` replaces the
+defaults' P0 there (1: the preset's, before the defaults took 0.3 where
+H > 1).
+
     python docs/experiments/pendulum_dt.py [--trials 20] [--seed 1000]
+    python docs/experiments/pendulum_dt.py --trajectories 12 [--p0 1]
 """
 
 from __future__ import annotations
@@ -20,6 +28,7 @@ import sys
 import numpy as np
 
 import dualadapt as da
+from dualadapt.study.montecarlo import trial_seed
 
 sys.path.insert(0, os.path.dirname(__file__))
 from defaults_unseen import pendulum_plant  # noqa: E402
@@ -49,12 +58,40 @@ def problem(dt: float) -> da.Problem:
     )
 
 
+def runaway_starts(count: int, seed: int, dt: float = 0.05, p0=None) -> None:
+    """Per trial of UKF-Dual: where |theta| passes pi, and since when u sat."""
+    changes = {} if p0 is None else {"p0": p0}
+    scenario = da.Scenario.for_problem(problem(dt), **changes)
+    print(f"UKF-Dual at dt = {dt:g} s, H = {scenario.horizon}, p0 = {scenario.p0:g}")
+    for t in range(count):
+        trial = da.simulate(scenario, seed=trial_seed(seed, t))
+        y, u = trial.y[0], trial.u[0]
+        over = np.flatnonzero(np.abs(y) > np.pi)
+        if not over.size:
+            print(f"trial {t}: stays within +-pi")
+            continue
+        k = int(over[0])
+        free = np.flatnonzero(np.abs(u[:k]) < 0.999 * scenario.u_max)
+        sat_from = int(free[-1]) + 1 if free.size else 0
+        sign = "+" if u[k - 1] > 0 else "-"
+        print(
+            f"trial {t}: |theta| > pi from sample {k}; u at {sign}u_max from "
+            f"sample {sat_from} on (theta there {y[sat_from]:+.2f} rad, "
+            f"reference {trial.y_d[0, sat_from]:+.2f})"
+        )
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--trajectories", type=int, default=0)
+    parser.add_argument("--p0", type=float, default=None)
     args = parser.parse_args(argv)
+    if args.trajectories:
+        runaway_starts(args.trajectories, args.seed, p0=args.p0)
+        return
     print("| dt (s) | H | " + " | ".join(ROWS) + " |")
     print("|---" * (len(ROWS) + 2) + "|")
     for dt in (0.05, 0.1, 0.2):
