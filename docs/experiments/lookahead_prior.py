@@ -41,7 +41,7 @@ import numpy as np
 
 import dualadapt as da
 from dualadapt.problems import PROBLEMS
-from dualadapt.study.defaults import normalised_gain_diagonal
+from dualadapt.study.defaults import capped_inputs, normalised_gain_diagonal
 from dualadapt.study.horizon import DEFAULT_WINDOW, held_step_response, step_amplitude
 
 sys.path.insert(0, os.path.dirname(__file__))
@@ -67,12 +67,6 @@ def one_step_gain(problem: da.Problem, scenario: da.Scenario) -> float:
     a = step_amplitude(problem)
     S = held_step_response(problem, problem.dt, n_samples=DEFAULT_WINDOW, amplitude=a)
     return float(np.min(np.abs(normalised_gain_diagonal(scenario.scales, S[0]))))
-
-
-def capped_scale(problem: da.Problem, scenario: da.Scenario) -> bool:
-    """Whether u_max caps s_u on every input (``problem_scales``)."""
-    u_scale = np.asarray(scenario.scales.u_scale, dtype=float)
-    return problem.u_max is not None and bool(np.all(u_scale >= problem.u_max))
 
 
 def rms(result, row, energy) -> tuple[str, float]:
@@ -117,7 +111,8 @@ def main(argv=None) -> None:
             cells.append(text)
         groups["H = 1" if H == 1 else "H > 1"].append(values)
         d = one_step_gain(problem, scenario)
-        capped = "yes" if capped_scale(problem, scenario) else "no"
+        capped = capped_inputs(scenario.scales, problem.u_max).all()
+        capped = "yes" if capped else "no"
         row = (
             f"| {problem.name} | {H} | {d:.3f} | {capped} | " + " | ".join(cells) + " |"
         )

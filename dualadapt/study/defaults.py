@@ -110,6 +110,7 @@ __all__ = [
     "NEAR_LINEAR_Z0_BOUND",
     "WRONG_WAY_MOVES",
     "WRONG_WAY_Q2",
+    "capped_inputs",
     "normalised_gain_diagonal",
     "predictive_regressor",
     "problem_defaults",
@@ -402,6 +403,25 @@ def normalised_gain_diagonal(scales: SignalScales, S_1: np.ndarray) -> np.ndarra
     return np.diag(S_1) * scales.u_scale / scales.y_scale
 
 
+def capped_inputs(scales: SignalScales, u_max) -> np.ndarray:
+    """Which inputs' scale s_u the bound u_max caps (:func:`problem_scales`).
+
+    Parameters
+    ----------
+    scales : SignalScales
+    u_max : float or None
+        The input bound (None: no bound, nothing capped).
+
+    Returns
+    -------
+    ndarray of bool, shape (s,)
+    """
+    u_scale = np.asarray(scales.u_scale, dtype=float)
+    if u_max is None:
+        return np.zeros(u_scale.shape, bool)
+    return u_scale >= float(u_max) * (1.0 - 1e-9)
+
+
 def _gain_prior(scales: SignalScales, S_1: np.ndarray, u_max) -> float:
     """b_0 = +-1 where the normalised one-step gain's diagonal has one sign
     and at least GAIN_PRIOR_MATCH in size on every channel (so that
@@ -411,11 +431,7 @@ def _gain_prior(scales: SignalScales, S_1: np.ndarray, u_max) -> float:
     (the test's gain); else 0 (a small diagonal under an uncapped scale:
     the inputs act mostly across channels)."""
     d = normalised_gain_diagonal(scales, S_1)
-    capped = (
-        np.zeros(d.shape, bool)
-        if u_max is None
-        else scales.u_scale >= float(u_max) * (1.0 - 1e-9)
-    )
+    capped = capped_inputs(scales, u_max)
     for sign in (1.0, -1.0):
         if np.all(sign * d > 0.0):
             small = sign * d < GAIN_PRIOR_MATCH
