@@ -239,7 +239,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "this problem): each row it names runs with its settings",
     )
 
-    from .study.tuning import TUNING_SEED
+    from .study.tuning import FINALISTS, TUNING_SEED
 
     tu = sub.add_parser(
         "tune",
@@ -248,7 +248,10 @@ def _build_parser() -> argparse.ArgumentParser:
         "TRIALS training trials (root seed SEED, disjoint from the reported "
         "studies' 0 and 1), the first its default, the others chosen by "
         "Optuna's TPE sampler; a setting scores the median training cost, a "
-        "diverged trial counting as inf. Writes OUT/settings.json (for "
+        "diverged trial counting as inf. The default and the FINALISTS best "
+        "other settings then run on FINALIST_TRIALS fresh trials (trials "
+        "TRIALS onwards of SEED), and the lowest median there chooses. "
+        "Writes OUT/settings.json (for "
         "`dualadapt study --settings`) after each row, and one Optuna journal "
         "per row in OUT/journals, so --resume continues an interrupted run. "
         'Needs Optuna: pip install "dualadapt[tune]".',
@@ -283,6 +286,19 @@ def _build_parser() -> argparse.ArgumentParser:
         type=_positive_int,
         default=20,
         help="evaluations per row, the same for every row",
+    )
+    tu.add_argument(
+        "--finalists",
+        type=_nonnegative_int,
+        default=FINALISTS,
+        help="settings besides the default rerun on fresh trials to choose "
+        "among them (0: the lowest training median chooses)",
+    )
+    tu.add_argument(
+        "--finalist-trials",
+        type=_positive_int,
+        default=None,
+        help="fresh trials per finalist (None: twice --trials)",
     )
 
     f2 = sub.add_parser(
@@ -578,6 +594,8 @@ def _tune(args, parser) -> int:
             jobs=args.jobs,
             scheduler=args.scheduler,
             progress=progress,
+            finalists=args.finalists,
+            finalist_trials=args.finalist_trials,
         )
     except (ResumeMismatch, FileExistsError) as exc:  # before any evaluation
         if bar is not None:
@@ -593,17 +611,27 @@ def _tune(args, parser) -> int:
         if bar is not None:
             bar.close()
 
-    print("| row | default median | best median | evaluation | setting |")
-    print("|---|---|---|---|---|")
+    fresh = result.config["finalist_trials"]
+    print(
+        "| row | default: training median | chosen: training median | "
+        "evaluation | default: fresh median | chosen: fresh median | setting |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for row in names:
-        best = min(result.history[row], key=lambda h: h["median"])
+        chosen = result.chosen[row]
+        medians = {f["evaluation"]: f["fresh_median"] for f in result.finalists[row]}
+        on_fresh = [f"{medians[k]:.4g}" if k in medians else "-" for k in (0, chosen)]
         print(
             f"| {row} | {result.default[row]:.4g} | {result.best[row]:.4g} "
-            f"| {best['evaluation']} | {_setting_text(result.settings[row])} |"
+            f"| {chosen} | {on_fresh[0]} | {on_fresh[1]} "
+            f"| {_setting_text(result.settings[row])} |"
         )
+    finalists = (
+        f", finalists on {fresh} fresh trials" if any(result.finalists.values()) else ""
+    )
     print(
         f"\n{len(names)} rows x {args.budget} evaluations x {args.trials} trials "
-        f"(seed {args.seed}) in {result.wall_time:.1f} s; settings in "
+        f"(seed {args.seed}){finalists} in {result.wall_time:.1f} s; settings in "
         f"{args.out / 'settings.json'} (dualadapt study {args.problem} "
         f"--settings {args.out / 'settings.json'})"
     )

@@ -324,7 +324,10 @@ def test_the_training_seed_is_none_of_the_reported_or_earlier_ones():
 
 
 def test_tune_starts_at_the_default_and_reports_a_median_run_study_finds():
-    res = da.tune(INTEGRATOR, ["STR", "RLS-CE"], budget=5, trials=6, jobs=1)
+    # finalists=0: the lowest training median chooses
+    res = da.tune(
+        INTEGRATOR, ["STR", "RLS-CE"], budget=5, trials=6, jobs=1, finalists=0
+    )
     assert res.config["seed"] == da.study.TUNING_SEED
     improved = False
     for row in ("STR", "RLS-CE"):
@@ -349,8 +352,11 @@ def test_tune_starts_at_the_default_and_reports_a_median_run_study_finds():
         assert res.best[row] == _median(tuned, row)
         improved |= res.settings[row] != UNTUNED
     assert improved  # else the recomputation above checks the default only
+    assert res.finalists == {"STR": [], "RLS-CE": []}
     # repeatable: the same settings and medians again
-    again = da.tune(INTEGRATOR, ["STR", "RLS-CE"], budget=5, trials=6, jobs=1)
+    again = da.tune(
+        INTEGRATOR, ["STR", "RLS-CE"], budget=5, trials=6, jobs=1, finalists=0
+    )
     assert again.history["STR"] == [
         {**h, "seconds": g["seconds"]}
         for h, g in zip(res.history["STR"], again.history["STR"], strict=True)
@@ -409,14 +415,23 @@ def test_resume_reuses_the_evaluations_done_and_completes_the_budget(tmp_path):
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        da.tune(INTEGRATOR, rows, 2, 3, jobs=1, out=tmp_path, progress=interrupt)
+        da.tune(
+            INTEGRATOR,
+            rows,
+            2,
+            3,
+            jobs=1,
+            out=tmp_path,
+            progress=interrupt,
+            finalists=0,
+        )
     doc = json.loads((tmp_path / "settings.json").read_text())
     assert list(doc["rows"]) == ["RLS-CE"]  # written when its row finished
     with pytest.raises(FileExistsError, match="resume"):
         da.tune(INTEGRATOR, rows, 2, 3, jobs=1, out=tmp_path)
 
     calls.clear()
-    kw = {"jobs": 1, "out": tmp_path, "resume": True}
+    kw = {"jobs": 1, "out": tmp_path, "resume": True, "finalists": 0}
     two = da.tune(INTEGRATOR, rows, 2, 3, progress=lambda *a: calls.append(a), **kw)
     assert calls == [(3, 4), (4, 4)]  # one evaluation left, none rerun
 
@@ -427,7 +442,9 @@ def test_resume_reuses_the_evaluations_done_and_completes_the_budget(tmp_path):
         assert len(four.history[row]) == 4
         assert four.history[row][:2] == two.history[row]  # reused as stored
     # as if never interrupted: the same settings asked, the same medians
-    straight = da.tune(INTEGRATOR, rows, 4, 3, jobs=1, out=tmp_path / "straight")
+    straight = da.tune(
+        INTEGRATOR, rows, 4, 3, jobs=1, out=tmp_path / "straight", finalists=0
+    )
     for row in rows:
         assert [(h["setting"], h["median"]) for h in four.history[row]] == [
             (h["setting"], h["median"]) for h in straight.history[row]
@@ -438,6 +455,96 @@ def test_resume_reuses_the_evaluations_done_and_completes_the_budget(tmp_path):
     # a journal of another configuration is refused
     with pytest.raises(montecarlo.ResumeMismatch, match=r"trials \(3 there, 4 now\)"):
         da.tune(INTEGRATOR, rows, 4, 4, **kw)
+
+
+def _fresh_and_training_medians(row, setting, trials, fresh):
+    """Training and fresh medians of ``setting`` from one run_study of
+    ``trials + fresh`` trials, in ``trials``-trial chunks as tune runs them."""
+    plain = da.run_study(
+        INTEGRATOR,
+        [row],
+        trials + fresh,
+        da.study.TUNING_SEED,
+        jobs=1,
+        chunk=trials,
+        settings={row: setting},
+    )
+    cost = plain.costs[row].copy()
+    cost[plain.diverged[row]] = np.inf
+    return float(np.median(cost[:trials])), float(np.median(cost[trials:]))
+
+
+def test_finalists_run_on_fresh_trials_and_choose_the_setting(tmp_path):
+    res = da.tune(INTEGRATOR, ["STR"], budget=6, trials=6, jobs=1, out=tmp_path)
+    history = res.history["STR"]
+    # the default, then the two other evaluations with the lowest training medians
+    ranked = sorted(history[1:], key=lambda h: h["median"])
+    finals = res.finalists["STR"]
+    assert [f["evaluation"] for f in finals] == [0] + [
+        h["evaluation"] for h in ranked[:2]
+    ]
+    assert res.config["chunk"]["STR"] == 6  # so the batches below are tune's
+    for f in finals:
+        setting = history[f["evaluation"]]["setting"]
+        # fresh: trials 6 .. 17 (2 * trials) of the training seed
+        training, fresh = _fresh_and_training_medians("STR", setting, 6, 12)
+        assert f["median"] == training and f["fresh_median"] == fresh
+    pick = min(finals, key=lambda f: f["fresh_median"])
+    assert res.chosen["STR"] == pick["evaluation"]
+    assert res.settings["STR"] == history[pick["evaluation"]]["setting"]
+    assert res.best["STR"] == pick["median"]
+    # recorded in the settings file, and not rerun on resume
+    doc = json.loads((tmp_path / "settings.json").read_text())
+    row = doc["tuning"]["rows"]["STR"]
+    assert doc["tuning"]["finalists"] == 2 and doc["tuning"]["finalist_trials"] == 12
+    assert row["best_evaluation"] == pick["evaluation"]
+    assert [f["fresh_median"] for f in row["finalists"]] == [
+        f["fresh_median"] for f in finals
+    ]
+    calls = []
+    again = da.tune(
+        INTEGRATOR,
+        ["STR"],
+        budget=6,
+        trials=6,
+        jobs=1,
+        out=tmp_path,
+        resume=True,
+        progress=lambda *a: calls.append(a),
+    )
+    assert calls == [(9, 9)] and again.finalists == res.finalists
+    # other fresh trials are other runs: three more evaluations
+    calls.clear()
+    four = da.tune(
+        INTEGRATOR,
+        ["STR"],
+        budget=6,
+        trials=6,
+        jobs=1,
+        out=tmp_path,
+        resume=True,
+        finalist_trials=4,
+        progress=lambda *a: calls.append(a),
+    )
+    assert calls == [(6, 9), (7, 9), (8, 9), (9, 9)]
+    assert (
+        four.finalists["STR"][0]["fresh_median"]
+        == _fresh_and_training_medians("STR", UNTUNED, 6, 4)[1]
+    )
+
+
+def test_the_default_alone_needs_no_fresh_trials():
+    calls = []
+    res = da.tune(
+        INTEGRATOR,
+        ["STR"],
+        budget=1,
+        trials=4,
+        jobs=1,
+        progress=lambda *a: calls.append(a),
+    )
+    assert res.finalists == {"STR": []} and res.chosen == {"STR": 0}
+    assert res.settings["STR"] == UNTUNED and calls[-1] == (1, 1)
 
 
 def test_jobs_split_the_training_trials():
@@ -466,6 +573,9 @@ def test_a_custom_space():
         (("STR", 2), {}, TypeError, r"not a str"),
         ((["STR", "STR"], 2), {}, ValueError, r"each row once"),
         ((["STR"], 2), {"resume": True}, ValueError, r"'resume' .* come with out"),
+        ((["STR"], 2), {"finalists": -1}, ValueError, r"'finalists' .* >= 0"),
+        ((["STR"], 2), {"finalists": True}, ValueError, r"'finalists' .* integer"),
+        ((["STR"], 2), {"finalist_trials": 0}, ValueError, r"'finalist_trials'"),
         (
             (["STR"], 2),
             {"space": {"STR": [da.study.Tunable("n_steps", 5, 10)]}},
@@ -505,11 +615,16 @@ def test_the_tune_command_writes_settings_that_study_reads(tmp_path, capsys):
     out = tmp_path / "tuning"
     common = ["integrator-unknown-gain", "--controllers", "STR,RLS-CE", "--jobs", "1"]
     argv = ["tune", *common, "--budget", "2", "--trials", "3", "--out", str(out)]
+    argv += ["--finalists", "1", "--finalist-trials", "2"]
     assert main([*argv, "--quiet"]) == 0
     text = capsys.readouterr().out
     assert "| STR |" in text and "| RLS-CE |" in text and "settings.json" in text
+    assert "finalists on 2 fresh trials" in text
     settings = da.read_settings(out / "settings.json")
     assert set(settings) == {"STR", "RLS-CE"}
+    tuning_doc = json.loads((out / "settings.json").read_text())["tuning"]
+    assert (tuning_doc["finalists"], tuning_doc["finalist_trials"]) == (1, 2)
+    assert len(tuning_doc["rows"]["STR"]["finalists"]) == 2  # the default and one
     with pytest.raises(SystemExit) as exc:  # the journals are there
         main([*argv, "--quiet"])
     assert exc.value.code == 2

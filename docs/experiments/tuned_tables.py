@@ -4,15 +4,19 @@ For each benchmark problem, ``da.tune`` gives every row of ``--rows`` the
 same number of Optuna evaluations (``--budget``), each the median cost of
 ``--train-trials`` trials on the tuning seed (``TUNING_SEED`` unless
 ``--tuning-seed`` is given: no reported trial is a tuning trial), the
-row's default first. The chosen settings then run ``--trials`` trials
-on seed 0, with every row's default beside it. Prints, per problem, the
+row's default first. The default and the ``--finalists`` best other
+evaluations then run on ``--finalist-trials`` fresh trials of the tuning
+seed (default twice ``--train-trials``), and the lowest median there
+chooses (``--finalists 0``: the lowest training median, as before). The
+chosen settings then run ``--trials`` trials on seed 0, with every row's
+default beside it. Prints, per problem, the
 held-out median of each row (tuned and default), the best tuned dual row
 against the best tuned classical row (paired Wilcoxon test on the same
 trials) and the tuning's wall time.
 
     python docs/experiments/tuned_tables.py [--budget 12] [--train-trials 10]
         [--trials 50] [--out tuned/] [--problems a,b] [--horizon-max H]
-        [--tuning-seed S]
+        [--tuning-seed S] [--finalists 2] [--finalist-trials N]
 
 ``--horizon-max`` caps the horizon that the rows looking ahead tune (their
 ``search_space``'s 1 .. H becomes 1 .. min(H, cap); the default H is still
@@ -96,6 +100,8 @@ def main(argv=None) -> None:
         help="root seed of the training trials and the sampler (a replicate "
         "of the tuning; never 0, the held-out seed)",
     )
+    parser.add_argument("--finalists", type=int, default=da.study.FINALISTS)
+    parser.add_argument("--finalist-trials", type=int, default=None)
     parser.add_argument(
         "--no-default-rerun",
         action="store_true",
@@ -122,6 +128,8 @@ def main(argv=None) -> None:
             resume=(args.out / name).exists(),
             jobs=args.jobs,
             space=capped_spaces(tuned_rows, scenario, args.horizon_max),
+            finalists=args.finalists,
+            finalist_trials=args.finalist_trials,
         )
         tune_s = time.perf_counter() - start
         held = held_out(problem, applies, args, tuning.settings)
@@ -131,13 +139,17 @@ def main(argv=None) -> None:
         def median(res, r):
             return float("nan") if res is None else res.median_diverged_as_inf(r)
 
+        fresh = tuning.config["finalist_trials"] if args.finalists else 0
         print(
             f"\n### `{name}`: tuned on {args.budget} x {args.train_trials} "
-            f"trials of seed {args.tuning_seed}, {tune_s:.0f} s; held out: "
-            f"{args.trials} trials of seed 0\n"
+            f"trials of seed {args.tuning_seed}, finalists on {fresh} fresh "
+            f"trials, {tune_s:.0f} s; held out: {args.trials} trials of seed 0\n"
         )
-        print("| row | tuned median | default median | setting |")
-        print("|---|---|---|---|")
+        print(
+            "| row | tuned median | default median | setting | "
+            "chosen evaluation (training, fresh median) |"
+        )
+        print("|---|---|---|---|---|")
         for r in applies:
             setting = tuning.settings.get(r, {})
             flat = {**setting.get("scenario", {}), **setting.get("controller", {})}
@@ -151,7 +163,13 @@ def main(argv=None) -> None:
             if r in untuned:
                 text = "not tuned"
             base = median(plain if r in tuned_rows else held, r)
-            print(f"| {r} | {median(held, r):.4g} | {base:.4g} | {text} |")
+            chose = ""
+            if r in tuned_rows:
+                k = tuning.chosen[r]
+                picked = [f for f in tuning.finalists[r] if f["evaluation"] == k]
+                chose = f"{k} ({tuning.best[r]:.4g}"
+                chose += f", {picked[0]['fresh_median']:.4g})" if picked else ")"
+            print(f"| {r} | {median(held, r):.4g} | {base:.4g} | {text} | {chose} |")
         dual = min(
             (r for r in applies if r in DUAL + DUAL_EXTRA),
             key=lambda r: median(held, r),

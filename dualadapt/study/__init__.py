@@ -57,6 +57,7 @@ from .simulate import (
 )
 from .statistics import paired_comparison, summarise
 from .tuning import (
+    FINALISTS,
     FORBIDDEN_FIELDS,
     SEARCH_SPACES,
     TUNING_SEED,
@@ -77,6 +78,7 @@ __all__ = [
     "PAPER_TABLE1",
     "FORBIDDEN_FIELDS",
     "SEARCH_SPACES",
+    "FINALISTS",
     "TUNING_SEED",
     "Tunable",
     "TuningResult",

@@ -323,11 +323,14 @@ def _versions() -> dict:
     }
 
 
-def _units(controllers, trials, chunk):
+def _units(controllers, trials, chunk, first=0):
+    """Work units ``(row, index, trial numbers)``: trials ``first ..
+    first + trials - 1`` in chunks of ``chunk``."""
+    end = first + trials
     return [
-        (name, i, list(range(start, min(start + chunk, trials))))
+        (name, i, list(range(start, min(start + chunk, end))))
         for name in controllers
-        for i, start in enumerate(range(0, trials, chunk))
+        for i, start in enumerate(range(first, end, chunk))
     ]
 
 
@@ -491,9 +494,14 @@ def _run_study(
     progress,
     chunk,
     settings=None,
+    first_trial=0,
     _owner,
 ) -> StudyResult:
-    """:func:`run_study`, with the owner named in error messages."""
+    """:func:`run_study`, with the owner named in error messages.
+
+    ``first_trial``: run trials ``first_trial .. first_trial + trials - 1``
+    of ``seed`` (the fresh trials of :func:`~dualadapt.tune`'s finalists).
+    """
     owner = _owner
     scenario = Scenario.for_problem(study) if isinstance(study, Problem) else study
     if not isinstance(scenario, Scenario):
@@ -532,13 +540,15 @@ def _run_study(
     }
     if settings:  # absent without: the fingerprint of a plain study is kept
         config["settings"] = settings
+    if first_trial:  # likewise
+        config["first_trial"] = first_trial
     # the chunks of a resumed run are checked against the configuration
     # before it gains its fingerprint and the versions
     checkpoints = None if out is None else Checkpoints(out, config, resume=resume)
     config["fingerprint"] = fingerprint(config)
     config["versions"] = _versions()
 
-    units = _units(controllers, trials, chunk)
+    units = _units(controllers, trials, chunk, first_trial)
     results: dict[tuple[str, int], tuple[np.ndarray, np.ndarray]] = {}
     if checkpoints is not None:
         results.update(checkpoints.finished(units))

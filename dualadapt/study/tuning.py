@@ -2,12 +2,15 @@
 
 Every row of a comparison gets the same budget: ``budget`` evaluations,
 each a Monte Carlo run of the same ``trials`` training trials of one
-setting (:func:`~dualadapt.tune`). The first evaluation of a row is its default, so a
-tuned row is never worse than the untuned one on the training seeds. The
-training seed :data:`~dualadapt.study.TUNING_SEED` is disjoint from the seeds of the
-reported studies. The settings chosen are written to a JSON file
-(:func:`~dualadapt.write_settings`, :func:`~dualadapt.read_settings`) that
-:func:`~dualadapt.study.run_study` and ``dualadapt study --settings`` apply.
+setting (:func:`~dualadapt.tune`), then its finalists (the default and
+the best few) on fresh trials, which choose among them. The first
+evaluation of a row is its default, and the default is always a finalist,
+so a tuned row is never worse than the untuned one on the trials that
+chose it. The training seed :data:`~dualadapt.study.TUNING_SEED` is
+disjoint from the seeds of the reported studies. The settings chosen are
+written to a JSON file (:func:`~dualadapt.write_settings`,
+:func:`~dualadapt.read_settings`) that :func:`~dualadapt.study.run_study`
+and ``dualadapt study --settings`` apply.
 
 What is tuned, per row (:data:`~dualadapt.study.SEARCH_SPACES`, and
 :func:`~dualadapt.study.search_space` on a scenario): the dual and IDC rows
@@ -84,6 +87,10 @@ __all__ = [
 #: reported trial and no trial that chose a default is a training trial
 #: (different roots give independent streams).
 TUNING_SEED = 2024
+
+#: Finalists of :func:`~dualadapt.tune` by default: the default and the two
+#: best other evaluations run again on fresh trials, which choose among them.
+FINALISTS = 2
 
 #: The ``format`` entry of a settings file, and its ``version``.
 SETTINGS_FORMAT = ("dualadapt-settings", 1)
@@ -661,21 +668,31 @@ class TuningResult:
     Attributes
     ----------
     settings : dict[str, dict]
-        Row -> its best setting, ``{"scenario": {...}, "controller":
-        {...}}``; both empty where the default was best.
+        Row -> the chosen setting, ``{"scenario": {...}, "controller":
+        {...}}``; both empty where the default was chosen.
     default : dict[str, float]
         Row -> the training median of its default (the first evaluation).
     best : dict[str, float]
-        Row -> the best training median, <= ``default[row]``.
+        Row -> the training median of the chosen setting. With
+        ``finalists=0`` the lowest, <= ``default[row]``; else the fresh
+        trials chose, and it may be higher.
     history : dict[str, list[dict]]
         Row -> its evaluations in order: ``{"evaluation", "setting",
         "median", "seconds"}`` each.
     config : dict
-        Problem, budget, trials, seed, chunk and the search spaces.
+        Problem, budget, trials, seed, finalists, chunk and the search
+        spaces.
     wall_time : float
         Seconds this call took.
     files : dict[str, Path]
         ``settings.json`` and the journals, when ``out`` was given.
+    chosen : dict[str, int]
+        Row -> the evaluation (index into ``history[row]``) chosen.
+    finalists : dict[str, list[dict]]
+        Row -> its finalists, the default first: ``{"evaluation",
+        "median", "fresh_median"}`` each, ``fresh_median`` the median on
+        the fresh trials (inf as in ``median``). Empty where
+        ``finalists=0`` or where the default was the only candidate.
     """
 
     settings: dict
@@ -685,6 +702,8 @@ class TuningResult:
     config: dict
     wall_time: float = 0.0
     files: dict = field(default_factory=dict)
+    chosen: dict = field(default_factory=dict)
+    finalists: dict = field(default_factory=dict)
 
 
 def _import_optuna():
@@ -776,6 +795,8 @@ def tune(
     scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
     space: Mapping[str, Sequence[Tunable]] | None = None,
+    finalists: int = FINALISTS,
+    finalist_trials: int | None = None,
 ) -> TuningResult:
     r"""Tune each row with the same budget, on training trials, with Optuna.
 
@@ -793,10 +814,20 @@ def tune(
         J = \operatorname{median}_t \tilde C_t, \qquad
         \tilde C_t = C_t \text{ unless trial } t \text{ diverged, else } \infty
 
-    so a setting that diverges in half its trials or more scores inf. The
-    first evaluation of each row is its default (the untuned row), so the
-    best is never worse than the default on the training trials; ties go
-    to the earlier evaluation.
+    so a setting that diverges in half its trials or more scores inf.
+
+    The lowest of ``budget`` such medians is biased low: with ten trials of
+    heavy-tailed costs, a setting that was lucky on them wins. So the
+    choice is made on fresh trials: the row's finalists, its default and
+    the ``finalists`` other evaluations with the lowest finite training
+    medians (distinct settings), each run on the ``finalist_trials``
+    trials ``trials .. trials + finalist_trials - 1`` of the same root
+    seed, none of them a training trial. The finalist with the lowest
+    median J there is the row's setting. The first evaluation of each row
+    is its default (the untuned row), and the default is always a
+    finalist, so the tuned row is never worse than the default on the
+    trials that chose it; ties go to the earlier evaluation. Every row
+    gets the same finalists and fresh trials, so the budget stays equal.
 
     Parameters
     ----------
@@ -834,6 +865,14 @@ def tune(
         :func:`~dualadapt.study.search_space` on the scenario (its
         :data:`~dualadapt.study.SEARCH_SPACES` entry, and the horizon where
         the row looks more than one step ahead).
+    finalists : int
+        Evaluations besides the default that run again on the fresh
+        trials, >= 0; default :data:`~dualadapt.study.FINALISTS` (2). 0:
+        no fresh trials, the lowest training median chooses (the
+        ``tune`` of dualadapt 0.1).
+    finalist_trials : int, optional
+        Fresh trials per finalist; default ``2 * trials``. Their medians
+        are stored in the journals, so a resumed run does not rerun them.
 
     Returns
     -------
@@ -859,10 +898,13 @@ def tune(
     >>> scenario = da.Scenario.for_problem(PROBLEMS["integrator-unknown-gain"])
     >>> result = da.tune(scenario.with_(n_steps=20), ["STR"], budget=3, trials=4,
     ...                  jobs=1)
-    >>> result.best["STR"] <= result.default["STR"]
-    True
     >>> result.history["STR"][0]["setting"]  # the first is the default
     {'scenario': {}, 'controller': {}}
+    >>> [f["evaluation"] for f in result.finalists["STR"]]  # the default first
+    [0, 1, 2]
+    >>> chosen = result.finalists["STR"][result.chosen["STR"]]
+    >>> chosen["fresh_median"] <= result.finalists["STR"][0]["fresh_median"]
+    True
     """
     from .montecarlo import _run_study
 
@@ -874,6 +916,16 @@ def tune(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise parameter_error("seed", owner, "be an integer >= 0", seed)
     seed = int(seed)
+    if (
+        isinstance(finalists, bool)
+        or not isinstance(finalists, (int, np.integer))
+        or finalists < 0
+    ):
+        raise parameter_error("finalists", owner, "be an integer >= 0", finalists)
+    finalists = int(finalists)
+    if finalist_trials is None:
+        finalist_trials = 2 * trials
+    finalist_trials = check_positive_int(finalist_trials, "finalist_trials", owner)
     jobs = default_jobs() if jobs is None else check_positive_int(jobs, "jobs", owner)
     scheduler = check_scheduler(scheduler)
     if resume and out is None:
@@ -892,11 +944,11 @@ def tune(
     optuna, backend = _import_optuna()
     from optuna.trial import TrialState
 
-    def evaluate(row, setting, chunk) -> float:
+    def evaluate(row, setting, chunk, n=trials, first=0) -> float:
         res = _run_study(
             scenario,
             [row],
-            trials,
+            n,
             seed,
             jobs=jobs,
             out=None,
@@ -905,6 +957,7 @@ def tune(
             progress=None,
             chunk=chunk,
             settings={row: setting},
+            first_trial=first,
             _owner=owner,
         )
         # the objective: the median cost, a diverged trial counting as inf
@@ -912,7 +965,10 @@ def tune(
 
     result = TuningResult({}, {}, {}, {}, {})
     records = {}
-    total, done = len(controllers) * budget, 0
+    # progress in evaluations: the budget, then at most 1 + finalists reruns
+    others = min(finalists, budget - 1)
+    per_row = budget + (others + 1 if others else 0)
+    total, done = len(controllers) * per_row, 0
     verbosity = optuna.logging.get_verbosity()
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # no line per trial
     try:
@@ -936,7 +992,19 @@ def tune(
                     math.ceil(trials / jobs),  # one unit per worker
                     journals.get(row),
                 )
-                done += min(budget, len(_finished(opened[row][0])))
+                ostudy = opened[row][0]
+                done += min(budget, len(_finished(ostudy)))
+                history = _history(ostudy, budget)
+                if len(history) == budget:  # its finalists' reruns, stored or not
+                    picks = _finalists(history, finalists)
+                    done += (
+                        per_row
+                        - budget
+                        - sum(
+                            _fresh_key(h, finalist_trials) not in ostudy.user_attrs
+                            for h in picks
+                        )
+                    )
             if progress:
                 progress(done, total)
             for row in controllers:
@@ -957,19 +1025,64 @@ def tune(
                     if progress:
                         progress(done, total)
                 history = _history(ostudy, budget)
-                best = min(history, key=lambda h: h["median"])  # the first of ties
+                picks = _finalists(history, finalists)
+                fresh, fresh_seconds = [], 0.0
+                for h in picks:
+                    key = _fresh_key(h, finalist_trials)
+                    if key not in ostudy.user_attrs:  # not stored by a run before
+                        tic = time.perf_counter()
+                        value = evaluate(
+                            row, h["setting"], chunk, finalist_trials, trials
+                        )
+                        stored = {
+                            "median": _finite_or_none(value),
+                            "seconds": time.perf_counter() - tic,
+                        }
+                        ostudy.set_user_attr(key, stored)
+                        done += 1
+                        if progress:
+                            progress(done, total)
+                    stored = ostudy.user_attrs[key]
+                    median = stored["median"]
+                    fresh.append(math.inf if median is None else float(median))
+                    fresh_seconds += stored["seconds"]
+                if len(picks) < per_row - budget:  # fewer finalists than allotted
+                    done += per_row - budget - len(picks)
+                    if progress:
+                        progress(done, total)
+                if fresh:  # the fresh trials choose, the first of ties
+                    best = picks[min(range(len(picks)), key=lambda i: fresh[i])]
+                else:  # the lowest training median chooses, the first of ties
+                    best = min(history, key=lambda h: h["median"])
                 result.history[row] = history
                 result.default[row] = history[0]["median"]
                 result.best[row] = best["median"]
                 result.settings[row] = best["setting"]
-                records[row] = _row_record(history, best, chunk)
+                result.chosen[row] = best["evaluation"]
+                result.finalists[row] = [
+                    {
+                        "evaluation": h["evaluation"],
+                        "median": h["median"],
+                        "fresh_median": f,
+                    }
+                    for h, f in zip(picks, fresh, strict=True)
+                ]
+                records[row] = _row_record(
+                    history, best, chunk, result.finalists[row], fresh_seconds
+                )
                 if out is not None:
                     result.files["settings.json"] = write_settings(
                         out / "settings.json",
                         result.settings,
                         problem=scenario,
                         tuning=_tuning_section(
-                            budget, trials, seed, optuna.__version__, records
+                            budget,
+                            trials,
+                            seed,
+                            optuna.__version__,
+                            records,
+                            finalists,
+                            finalist_trials,
                         ),
                     )
     finally:
@@ -981,6 +1094,8 @@ def tune(
         "budget": budget,
         "trials": trials,
         "seed": seed,
+        "finalists": finalists,
+        "finalist_trials": finalist_trials,
         "chunk": {row: records[row]["chunk"] for row in controllers},
         "space": {
             row: [dataclasses.asdict(t) for t in spaces[row]] for row in controllers
@@ -1059,25 +1174,59 @@ def _ask(optuna, ostudy, tunables, defaults: dict, sampler_seed: int):
     return trial, setting
 
 
-def _row_record(history, best, chunk) -> dict:
+def _finalists(history, k) -> list[dict]:
+    """The default and the ``k`` other evaluations of ``history`` with the
+    lowest finite training medians, distinct settings, ties to the earlier;
+    none where the default is the only candidate or ``k`` is 0."""
+    picks = [history[0]]
+    for h in sorted(history[1:], key=lambda h: (h["median"], h["evaluation"])):
+        if len(picks) > k:
+            break
+        if math.isfinite(h["median"]) and all(
+            h["setting"] != p["setting"] for p in picks
+        ):
+            picks.append(h)
+    return picks if len(picks) > 1 else []
+
+
+def _fresh_key(h, finalist_trials) -> str:
+    """The journal's study attribute for evaluation ``h``'s fresh median."""
+    return f"fresh:{finalist_trials}:{h['evaluation']}"
+
+
+def _row_record(history, best, chunk, finalists, fresh_seconds) -> dict:
     """A row's entry in the settings file's ``tuning`` section."""
     return {
         "default_median": _finite_or_none(history[0]["median"]),
         "best_median": _finite_or_none(best["median"]),
         "best_evaluation": best["evaluation"],
         "evaluations": len(history),
+        "finalists": [
+            {
+                "evaluation": f["evaluation"],
+                "median": _finite_or_none(f["median"]),
+                "fresh_median": _finite_or_none(f["fresh_median"]),
+            }
+            for f in finalists
+        ],
         "chunk": chunk,
-        "wall_seconds": sum(h["seconds"] for h in history),
+        "wall_seconds": sum(h["seconds"] for h in history) + fresh_seconds,
+        "finalist_seconds": fresh_seconds,
     }
 
 
-def _tuning_section(budget, trials, seed, optuna_version, rows) -> dict:
+def _tuning_section(
+    budget, trials, seed, optuna_version, rows, finalists, finalist_trials
+) -> dict:
     return {
         "budget": budget,
         "trials": trials,
         "seed": seed,
+        "finalists": finalists,
+        "finalist_trials": finalist_trials,
         "objective": "median training cost, a diverged trial counting as inf "
-        "(null: inf)",
+        "(null: inf); the finalists' median on the fresh trials "
+        f"{trials} .. {trials + finalist_trials - 1} chooses",
         "sampler": _SAMPLER,
         "optuna": optuna_version,
         "rows": rows,
