@@ -248,9 +248,10 @@ def _build_parser() -> argparse.ArgumentParser:
         "TRIALS training trials (root seed SEED, disjoint from the reported "
         "studies' 0 and 1), the first its default, the others chosen by "
         "Optuna's TPE sampler; a setting scores the median training cost, a "
-        "diverged trial counting as inf. The default and the FINALISTS best "
-        "other settings then run on FINALIST_TRIALS fresh trials (trials "
-        "TRIALS onwards of SEED), and the lowest median there chooses. "
+        "diverged trial counting as inf. The default and the FINALISTS other "
+        "settings with the lowest finite training medians (distinct ones) then "
+        "run on FINALIST_TRIALS fresh trials (trials TRIALS onwards of SEED), "
+        "and the lowest median there chooses. "
         "Writes OUT/settings.json (for "
         "`dualadapt study --settings`) after each row, and one Optuna journal "
         "per row in OUT/journals, so --resume continues an interrupted run. "
@@ -298,7 +299,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "--finalist-trials",
         type=_positive_int,
         default=None,
-        help="fresh trials per finalist (None: twice --trials)",
+        help="fresh trials per finalist (default: 2 x TRIALS)",
     )
 
     f2 = sub.add_parser(

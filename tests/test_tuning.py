@@ -533,6 +533,42 @@ def test_finalists_run_on_fresh_trials_and_choose_the_setting(tmp_path):
     )
 
 
+def test_the_finalists_are_the_default_and_the_best_distinct_finite_draws():
+    def h(evaluation, median, setting):
+        return {"evaluation": evaluation, "median": median, "setting": setting}
+
+    a, b, c = ({"scenario": {"q2": q}, "controller": {}} for q in (0.1, 0.2, 0.3))
+    history = [
+        h(0, 5.0, UNTUNED),
+        h(1, math.inf, a),  # scores inf: no finalist
+        h(2, 3.0, b),
+        h(3, 3.0, b),  # the same setting as evaluation 2
+        h(4, 4.0, c),
+        h(5, 3.0, a),  # ties evaluation 2 on training: after it
+    ]
+    picks = lambda k: [p["evaluation"] for p in tuning._finalists(history, k)]  # noqa: E731
+    assert picks(1) == [0, 2]
+    assert picks(2) == [0, 2, 5]
+    assert picks(9) == [0, 2, 5, 4]  # all there are
+    assert (
+        picks(0) == [] and tuning._finalists(history[:2], 2) == []
+    )  # the default alone
+
+
+def test_resume_counts_a_row_without_finalists_once(tmp_path):
+    # every trial runs away: every draw scores inf, the default is kept
+    sc = INTEGRATOR.with_(y_bound=0.5)
+    calls = []
+    kw = {"jobs": 1, "out": tmp_path, "progress": lambda *a: calls.append(a)}
+    res = da.tune(sc, ["STR"], 3, 4, **kw)
+    assert res.finalists == {"STR": []} and calls[-1] == (6, 6)
+    calls.clear()
+    da.tune(sc, ["STR"], 3, 4, resume=True, **kw)
+    assert calls == [(3, 6), (6, 6)]
+    doc = json.loads((tmp_path / "settings.json").read_text())
+    assert doc["tuning"]["rows"]["STR"]["finalists"] == []
+
+
 def test_the_default_alone_needs_no_fresh_trials():
     calls = []
     res = da.tune(

@@ -510,6 +510,8 @@ def _run_study(
         )
     trials = check_positive_int(trials, "trials", owner)
     chunk = check_positive_int(chunk, "chunk", owner)
+    if first_trial and out is not None:  # the data files number trials from 0
+        raise ValueError("_run_study: first_trial > 0 writes no files (out=None)")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise parameter_error("seed", owner, "be an integer >= 0", seed)
     jobs = default_jobs() if jobs is None else check_positive_int(jobs, "jobs", owner)

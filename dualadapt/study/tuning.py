@@ -585,9 +585,11 @@ def write_settings(
     problem : str, Problem or Scenario
         The problem the settings were chosen on (its name is stored).
     tuning : mapping, optional
-        How they were chosen (budget, trials, seed, wall seconds, the
-        training medians of each row); JSON-serialisable, non-finite
-        numbers as null.
+        How they were chosen (budget, trials, seed, finalists, wall
+        seconds, per row the default's and the chosen setting's training
+        medians, ``best_median`` and ``best_evaluation`` naming the chosen
+        one, and the finalists' fresh medians); JSON-serialisable,
+        non-finite numbers as null.
 
     Returns
     -------
@@ -689,9 +691,9 @@ class TuningResult:
     chosen : dict[str, int]
         Row -> the evaluation (index into ``history[row]``) chosen.
     finalists : dict[str, list[dict]]
-        Row -> its finalists, the default first: ``{"evaluation",
-        "median", "fresh_median"}`` each, ``fresh_median`` the median on
-        the fresh trials (inf as in ``median``). Empty where
+        Row -> its finalists, the default first, then by training median:
+        ``{"evaluation", "median", "fresh_median"}`` each, ``fresh_median``
+        the median on the fresh trials (inf as in ``median``). Empty where
         ``finalists=0`` or where the default was the only candidate.
     """
 
@@ -826,8 +828,13 @@ def tune(
     median J there is the row's setting. The first evaluation of each row
     is its default (the untuned row), and the default is always a
     finalist, so the tuned row is never worse than the default on the
-    trials that chose it; ties go to the earlier evaluation. Every row
-    gets the same finalists and fresh trials, so the budget stays equal.
+    trials that chose it. Ties on the fresh trials go to the default, then
+    to the lower training median; ties on training medians to the earlier
+    evaluation. Every row gets the same number of finalists and fresh
+    trials, so the budget stays equal, except that a draw scoring inf on
+    the training trials, or repeating a finalist's setting, is no
+    finalist: a row with fewer such draws reruns fewer, and where only
+    the default is left it is kept without fresh trials.
 
     Parameters
     ----------
@@ -900,10 +907,11 @@ def tune(
     ...                  jobs=1)
     >>> result.history["STR"][0]["setting"]  # the first is the default
     {'scenario': {}, 'controller': {}}
-    >>> [f["evaluation"] for f in result.finalists["STR"]]  # the default first
+    >>> finals = result.finalists["STR"]  # the default, then by training median
+    >>> sorted(f["evaluation"] for f in finals)
     [0, 1, 2]
-    >>> chosen = result.finalists["STR"][result.chosen["STR"]]
-    >>> chosen["fresh_median"] <= result.finalists["STR"][0]["fresh_median"]
+    >>> chosen = next(f for f in finals if f["evaluation"] == result.chosen["STR"])
+    >>> chosen["fresh_median"] <= finals[0]["fresh_median"]  # finals[0]: the default
     True
     """
     from .montecarlo import _run_study
@@ -995,15 +1003,10 @@ def tune(
                 ostudy = opened[row][0]
                 done += min(budget, len(_finished(ostudy)))
                 history = _history(ostudy, budget)
-                if len(history) == budget:  # its finalists' reruns, stored or not
-                    picks = _finalists(history, finalists)
-                    done += (
-                        per_row
-                        - budget
-                        - sum(
-                            _fresh_key(h, finalist_trials) not in ostudy.user_attrs
-                            for h in picks
-                        )
+                if len(history) == budget:  # its finalists' reruns stored already
+                    done += sum(
+                        _fresh_key(h, finalist_trials) in ostudy.user_attrs
+                        for h in _finalists(history, finalists)
                     )
             if progress:
                 progress(done, total)
@@ -1218,15 +1221,23 @@ def _row_record(history, best, chunk, finalists, fresh_seconds) -> dict:
 def _tuning_section(
     budget, trials, seed, optuna_version, rows, finalists, finalist_trials
 ) -> dict:
+    fresh = finalists > 0 and budget > 1
+    objective = "median training cost, a diverged trial counting as inf (null: inf)"
+    if fresh:
+        objective += (
+            "; the finalists' median on the fresh trials "
+            f"{trials} .. {trials + finalist_trials - 1} chooses (a row without "
+            "finalists keeps its default)"
+        )
+    else:
+        objective += "; the lowest chooses"
     return {
         "budget": budget,
         "trials": trials,
         "seed": seed,
         "finalists": finalists,
-        "finalist_trials": finalist_trials,
-        "objective": "median training cost, a diverged trial counting as inf "
-        "(null: inf); the finalists' median on the fresh trials "
-        f"{trials} .. {trials + finalist_trials - 1} chooses",
+        "finalist_trials": finalist_trials if fresh else None,
+        "objective": objective,
         "sampler": _SAMPLER,
         "optuna": optuna_version,
         "rows": rows,
