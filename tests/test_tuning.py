@@ -502,30 +502,13 @@ def test_finalists_run_on_fresh_trials_and_choose_the_setting(tmp_path):
         f["fresh_median"] for f in finals
     ]
     calls = []
-    again = da.tune(
-        INTEGRATOR,
-        ["STR"],
-        budget=6,
-        trials=6,
-        jobs=1,
-        out=tmp_path,
-        resume=True,
-        progress=lambda *a: calls.append(a),
-    )
+    kw = {"jobs": 1, "out": tmp_path, "resume": True}
+    kw["progress"] = lambda *a: calls.append(a)
+    again = da.tune(INTEGRATOR, ["STR"], budget=6, trials=6, **kw)
     assert calls == [(9, 9)] and again.finalists == res.finalists
     # other fresh trials are other runs: three more evaluations
     calls.clear()
-    four = da.tune(
-        INTEGRATOR,
-        ["STR"],
-        budget=6,
-        trials=6,
-        jobs=1,
-        out=tmp_path,
-        resume=True,
-        finalist_trials=4,
-        progress=lambda *a: calls.append(a),
-    )
+    four = da.tune(INTEGRATOR, ["STR"], budget=6, trials=6, finalist_trials=4, **kw)
     assert calls == [(6, 9), (7, 9), (8, 9), (9, 9)]
     assert (
         four.finalists["STR"][0]["fresh_median"]

@@ -1004,8 +1004,9 @@ def tune(
                 done += min(budget, len(_finished(ostudy)))
                 history = _history(ostudy, budget)
                 if len(history) == budget:  # its finalists' reruns stored already
+                    stored = ostudy.user_attrs  # one read of the journal
                     done += sum(
-                        _fresh_key(h, finalist_trials) in ostudy.user_attrs
+                        _fresh_key(h, finalist_trials) in stored
                         for h in _finalists(history, finalists)
                     )
             if progress:
@@ -1030,9 +1031,11 @@ def tune(
                 history = _history(ostudy, budget)
                 picks = _finalists(history, finalists)
                 fresh, fresh_seconds = [], 0.0
+                attrs = ostudy.user_attrs  # one read of the journal per row
                 for h in picks:
                     key = _fresh_key(h, finalist_trials)
-                    if key not in ostudy.user_attrs:  # not stored by a run before
+                    stored = attrs.get(key)
+                    if stored is None:  # not stored by a run before
                         tic = time.perf_counter()
                         value = evaluate(
                             row, h["setting"], chunk, finalist_trials, trials
@@ -1045,7 +1048,6 @@ def tune(
                         done += 1
                         if progress:
                             progress(done, total)
-                    stored = ostudy.user_attrs[key]
                     median = stored["median"]
                     fresh.append(math.inf if median is None else float(median))
                     fresh_seconds += stored["seconds"]
