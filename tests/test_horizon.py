@@ -375,6 +375,17 @@ def cubic_input_plant(dt=1.0, c=2.0):
     return state_output_plant(lambda x, u: 0.5 * x + u + c * u**3, 1, dt)
 
 
+def _refuse_steps(x, u):
+    if np.any(u != 0.0):
+        raise FloatingPointError("this plant takes no input")
+    return 0.5 * x
+
+
+def refuses_steps_plant(dt=1.0):
+    """x_{k+1} = 0.5 x_k, raising for any input: the step test cannot run."""
+    return state_output_plant(_refuse_steps, 1, dt)
+
+
 @pytest.mark.parametrize("c", [0.5, 2.0, 20.0])
 def test_step_nonlinearity_of_a_cubic_input_by_hand(c):
     """With a = u_max / 10 the index is ((1 + 9 c a^2) - (1 + c a^2)) / (1 + c a^2)
@@ -428,19 +439,19 @@ def test_step_nonlinearity_does_not_depend_on_a_channels_units():
     )
 
 
-def test_near_linear_plants_start_the_arx_mlp_model_with_a_small_spread():
-    """NEAR_LINEAR_Z0_BOUND where the index is at most NEAR_LINEAR_TOLERANCE
-    and H = 1 (a linear lag: 0 to rounding), the preset's 0.2 where it is
-    above (the cubic input with c = 2: 8 * 0.02 / 1.02 = 0.157), where H > 1,
-    on a model that is not the ARX + MLP one, and where the problem or the
-    caller states it."""
+def test_one_step_plants_start_the_arx_mlp_model_with_a_small_spread():
+    """ONE_STEP_Z0_BOUND where the rule's H is 1, whether the step test
+    finds the plant linear (a lag: index 0 to rounding) or bent (the cubic
+    input with c = 2: 8 * 0.02 / 1.02 = 0.157); the preset's 0.2 where
+    H > 1, on a model that is not the ARX + MLP one, where the step test
+    cannot run, and where the problem or the caller states it."""
     from dualadapt import preset
-    from dualadapt.study.defaults import NEAR_LINEAR_TOLERANCE, NEAR_LINEAR_Z0_BOUND
+    from dualadapt.study.defaults import ONE_STEP_Z0_BOUND
 
     lag = problem(lag_plant, u_max=2.0, x0=(0.1,))
     assert da.step_nonlinearity(lag) < 1e-12
-    assert da.study.problem_defaults(lag)["z0_bound"] == NEAR_LINEAR_Z0_BOUND == 0.05
-    assert da.Scenario.for_problem(lag).z0_bound == NEAR_LINEAR_Z0_BOUND
+    assert da.study.problem_defaults(lag)["z0_bound"] == ONE_STEP_Z0_BOUND == 0.05
+    assert da.Scenario.for_problem(lag).z0_bound == ONE_STEP_Z0_BOUND
     assert da.Scenario.for_problem(lag, fit=False).z0_bound == preset.Z0_BOUND
     assert da.Scenario.for_problem(lag, approximator="mlp").z0_bound == 0.2
     assert da.Scenario.for_problem(lag, z0_bound=0.3).z0_bound == 0.3
@@ -453,26 +464,32 @@ def test_near_linear_plants_start_the_arx_mlp_model_with_a_small_spread():
     assert da.step_nonlinearity(di) < 1e-9
     assert da.study.problem_defaults(di)["horizon"] > 1
     assert "z0_bound" not in da.study.problem_defaults(di)
+    # a bent step response at H = 1 gets the small spread too
     cubic = problem(cubic_input_plant, u_max=1.0, x0=(0.2,), params=(("c", 2.0),))
-    assert da.step_nonlinearity(cubic) > NEAR_LINEAR_TOLERANCE
-    assert "z0_bound" not in da.study.problem_defaults(cubic)
-    assert da.Scenario.for_problem(cubic).z0_bound == preset.Z0_BOUND
-    # the library: the plants whose step response bends keep the spread
+    assert da.step_nonlinearity(cubic) == pytest.approx(8 * 0.02 / 1.02, rel=1e-6)
+    assert da.study.problem_defaults(cubic)["horizon"] == 1
+    assert da.Scenario.for_problem(cubic).z0_bound == ONE_STEP_Z0_BOUND
+    # a plant that the step test cannot run keeps it (and the defaults say so)
+    stuck = problem(refuses_steps_plant, u_max=1.0, x0=(0.2,))
+    with pytest.warns(UserWarning, match="could not step"):
+        fitted = da.study.problem_defaults(stuck)
+    assert fitted["horizon"] == 1 and "z0_bound" not in fitted
+    # the library: H > 1 and the paper's MLPs keep the spread
     for name, spread in [
-        ("van-der-pol", 0.2),
-        ("narendra-parthasarathy", 0.2),
-        ("narendra-parthasarathy-mimo", 0.2),  # its problem states the MLPs
+        ("van-der-pol", 0.2),  # H = 2
+        ("narendra-parthasarathy", 0.2),  # its problem states the MLPs
+        ("narendra-parthasarathy-mimo", 0.2),
         ("integrator-unknown-gain", 0.05),
         ("quadruple-tank-min-phase", 0.05),
-        ("quadruple-tank-non-min-phase", 0.2),  # linear, but H = 45
-        ("pendulum", 0.2),  # its index, 0.075, is above the tolerance
+        ("quadruple-tank-non-min-phase", 0.2),  # H = 45
+        ("pendulum", 0.05),  # its index, 0.075, no longer matters
     ]:
         assert da.Scenario.for_problem(PROBLEMS[name]).z0_bound == spread, name
     # and the controller draws z_0 from it
     ctrl = da.Scenario.for_problem(lag).controller()
     z0 = ctrl.core.initial_weights((), np.random.default_rng(0))
-    assert np.max(np.abs(z0)) <= NEAR_LINEAR_Z0_BOUND
-    assert np.max(np.abs(z0)) > 0.5 * NEAR_LINEAR_Z0_BOUND
+    assert np.max(np.abs(z0)) <= ONE_STEP_Z0_BOUND
+    assert np.max(np.abs(z0)) > 0.5 * ONE_STEP_Z0_BOUND
 
 
 def test_nn_gd_ce_keeps_its_own_spread_on_a_near_linear_plant():

@@ -29,23 +29,24 @@ derives the scale-dependent settings from what a problem states:
   much as a normalised error of one in one sample). A held input over the
   long horizon such a plant needs is either sluggish or, with a small Q2,
   unstable (docs/reproduction.md, "Moves along the horizon");
-- **the initial weights' spread, on a plant that the step test finds
-  linear** (:func:`step_nonlinearity`: a step three times larger moves
-  the outputs three times as far, to ``NEAR_LINEAR_TOLERANCE``) **where
-  the horizon rule gives H = 1**: z_0 is drawn from
-  U(-``NEAR_LINEAR_Z0_BOUND``, ``NEAR_LINEAR_Z0_BOUND``) instead of the
-  preset's 0.2, so that the ARX + MLP model starts close to its linear
-  part, as RLS-CE starts from its prior. A random network of the preset's
-  spread adds a residual of the same order as the normalised signals,
-  which a near-linear plant does not have and which the first samples'
-  inputs then answer. The spread is kept where the step response bends
-  (van der Pol and the SISO Narendra plant, where it helps the network
-  learn, and the pendulums, where narrowing it did not help), where the
-  rule's H is above 1 (neutral or worse on every plant tried:
-  docs/reproduction.md; like the gain prior, this reads the rule's H, not
-  a horizon the caller states), and where the model is not the ARX + MLP
-  one (:meth:`~dualadapt.study.scenario.Scenario.for_problem`; the MIMO
-  Narendra plant, whose step test looks linear, keeps it so);
+- **the initial weights' spread, where the horizon rule gives H = 1**:
+  z_0 is drawn from U(-``ONE_STEP_Z0_BOUND``, ``ONE_STEP_Z0_BOUND``)
+  instead of the preset's 0.2, so that the ARX + MLP model starts close to
+  its linear part and the gain prior, as RLS-CE starts from its prior. A
+  random network of the preset's spread adds a residual of the same order
+  as the normalised signals, which the first samples' inputs then answer.
+  It was first given only where the step test found the plant linear
+  (:func:`step_nonlinearity` at most 0.02); on the random sampled
+  mechanical plants the small spread also helped the pendulums and the
+  hardening springs, up to the largest index drawn, 0.84
+  (docs/reproduction.md, "Defaults that fit the problem"). The spread is
+  kept where the rule's H is above 1 (neutral or worse on every plant
+  tried: docs/reproduction.md; like the gain prior, this reads the rule's
+  H, not a horizon the caller states), where the step test could not run,
+  and where the model is not the ARX + MLP one
+  (:meth:`~dualadapt.study.scenario.Scenario.for_problem`; the Narendra
+  plants, whose problems state the paper's MLPs, keep it so: there the
+  network is the whole model and must learn the nonlinearity);
 - **the weights' prior, where H > 1**: P0 = ``LOOKAHEAD_P0`` I instead of
   the preset's I. There s_u is read at S_H, so one normalised unit of input
   moves the outputs by about one over H samples and by much less in the
@@ -106,8 +107,7 @@ from .problem import Problem
 __all__ = [
     "FITTED_APPROXIMATOR",
     "LOOKAHEAD_P0",
-    "NEAR_LINEAR_TOLERANCE",
-    "NEAR_LINEAR_Z0_BOUND",
+    "ONE_STEP_Z0_BOUND",
     "WRONG_WAY_MOVES",
     "WRONG_WAY_Q2",
     "capped_inputs",
@@ -227,15 +227,11 @@ def _scales(problem: Problem, centre, half, S_H) -> SignalScales:
 #: How much larger the second step of :func:`step_nonlinearity` is.
 NONLINEARITY_STEP_FACTOR = 3.0
 
-#: The step test finds a plant linear where :func:`step_nonlinearity` is
-#: at most this (the library's linear plants give 0 to rounding and its
-#: tanks 0.003 to 0.007; its pendulums 0.05 to 0.08, the SISO Narendra plant
-#: 0.40 and van der Pol 0.935 are above: docs/reproduction.md).
-NEAR_LINEAR_TOLERANCE = 0.02
-
-#: The spread of z_0 on such a plant (chosen on seeds 1000 and 3000:
-#: docs/reproduction.md, "Defaults that fit the problem").
-NEAR_LINEAR_Z0_BOUND = 0.05
+#: The spread of z_0 where the horizon rule gives H = 1 (chosen on seeds
+#: 1000 and 3000 for the linear plants, extended to every plant on the
+#: random mechanical plants of seeds 6000 and 6001, checked on 6002 and
+#: 6003: docs/reproduction.md, "Defaults that fit the problem").
+ONE_STEP_Z0_BOUND = 0.05
 
 
 def step_nonlinearity(
@@ -336,10 +332,10 @@ GAIN_PRIOR_MATCH = 1.0 / 3.0
 
 @lru_cache(maxsize=128)
 def _fitted(problem: Problem, dt: float) -> tuple:
-    """(scales, H, gain prior, wrong way, near linear) of a problem at dt
-    from the held-step responses of the plant; for a plant whose signals do
-    not map (a study refuses it with its own message) the reference's
-    scales, 1, 0, False and False."""
+    """(scales, H, gain prior, wrong way, stepped) of a problem at dt from
+    the held-step responses of the plant (stepped: the test ran); for a
+    plant whose signals do not map (a study refuses it with its own
+    message) the reference's scales, 1, 0, False and False."""
     try:
         plant_signals(problem.make_plant(dt), problem.s, _OWNER, **problem.signals)
     except (ValueError, TypeError):
@@ -378,10 +374,8 @@ def _fitted(problem: Problem, dt: float) -> tuple:
             stacklevel=4,
         )
     wrong_way = wrong_way_sample(S) is not None
-    index = step_nonlinearity(problem, dt, response=S, scales=scales)
-    near_linear = index <= NEAR_LINEAR_TOLERANCE
     gain_prior = _gain_prior(scales, S[0], problem.u_max) if H == 1 else 0.0
-    return scales, H, gain_prior, wrong_way, near_linear
+    return scales, H, gain_prior, wrong_way, True
 
 
 def normalised_gain_diagonal(scales: SignalScales, S_1: np.ndarray) -> np.ndarray:
@@ -456,11 +450,11 @@ def problem_defaults(problem: Problem, dt: float | None = None) -> dict:
     dict
         ``scales``, ``horizon``, ``approximator``, ``r`` and ``gain_prior``;
         where H > 1 also ``p0``; on a plant that answers the wrong way also
-        ``moves`` and ``q2``; on one that the step test finds linear, where
-        H = 1, also ``z0_bound``.
+        ``moves`` and ``q2``; where H = 1 and the step test ran, also
+        ``z0_bound``.
     """
     dt = problem.dt if dt is None else float(dt)
-    scales, H, gain_prior, wrong_way, near_linear = _fitted(problem, dt)
+    scales, H, gain_prior, wrong_way, stepped = _fitted(problem, dt)
     r = problem.noise_var
     if not r > 0:
         r = float(np.min(NOISE_FLOOR * scales.y_scale) ** 2)
@@ -476,8 +470,8 @@ def problem_defaults(problem: Problem, dt: float | None = None) -> dict:
     if wrong_way and H > 1:
         fitted["moves"] = min(WRONG_WAY_MOVES, H)
         fitted["q2"] = WRONG_WAY_Q2
-    if near_linear and H == 1:
-        fitted["z0_bound"] = NEAR_LINEAR_Z0_BOUND
+    if stepped and H == 1:
+        fitted["z0_bound"] = ONE_STEP_Z0_BOUND
     return fitted
 
 

@@ -360,8 +360,8 @@ def _nn_gd_ce(scenario: Scenario, **settings):
     """NN-GD-CE on the scenario's networks, with its own spread of z_0 (the
     constructor's, the preset's 0.2, unless the row's settings give
     ``z0_bound``): ``Scenario.z0_bound`` is the dual rows' spread, which the
-    fitted defaults narrow on a near-linear plant for the ARX + MLP model,
-    and which made this MLP-only baseline worse there
+    fitted defaults narrow where H = 1 for the ARX + MLP model, and
+    which made this MLP-only baseline worse on the plants tried
     (docs/reproduction.md, "Defaults that fit the problem")."""
     pr = scenario.problem
     return NNGDCEController(

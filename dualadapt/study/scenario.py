@@ -151,8 +151,8 @@ class Scenario:
     z0_bound : float
         Initial weights z_0 are i.i.d. U(-z0_bound, z0_bound) (the dual
         rows'; NN-GD-CE keeps its own, the preset's 0.2, unless its row
-        settings give ``z0_bound``). :meth:`for_problem` may narrow it on
-        a near-linear plant for the ARX + MLP model; a later
+        settings give ``z0_bound``). :meth:`for_problem` narrows it
+        where H = 1 for the ARX + MLP model; a later
         ``with_(approximator=...)`` keeps the value, so give ``z0_bound``
         with it.
     alpha, beta : float
@@ -267,7 +267,7 @@ class Scenario:
         dynamics come from the problem (:func:`~dualadapt.study.problem_defaults`:
         signal scales, the horizon, the ARX + MLP model, R), then the
         problem's own ``settings`` and ``changes`` override them. The
-        near-linear spread of z_0 that the defaults may give is the ARX +
+        narrow spread of z_0 that the defaults give where H = 1 is the ARX +
         MLP model's: where the problem's settings or ``changes`` choose
         another approximator and state no ``z0_bound``, it is the preset's. Where the
         horizon is above 1 and ``changes`` do not give a problem, the
@@ -302,7 +302,7 @@ class Scenario:
             base.update(problem_defaults(seen))
         given = {**dict(problem.settings), **changes}
         merged = {**base, **given}
-        if (  # the near-linear spread is the ARX + MLP model's (problem_defaults)
+        if (  # the narrow spread is the ARX + MLP model's (problem_defaults)
             "z0_bound" in base  # fitted: only problem_defaults gives it here
             and "z0_bound" not in given
             and merged.get("approximator") != FITTED_APPROXIMATOR
