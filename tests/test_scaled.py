@@ -447,6 +447,25 @@ def test_a_small_one_step_gain_gives_the_measured_gain_as_the_prior():
     np.testing.assert_allclose(sc.gain_prior * sc.nominal_gain(), [[0.01]], rtol=1e-3)
 
 
+@pytest.mark.parametrize("gain, expected", [(0.05, 0.5), (-0.09, -0.9), (0.2, 1.0)])
+def test_a_capped_siso_input_gives_the_measured_gain_as_the_prior(gain, expected):
+    """On a SISO plant whose u_max = 10 caps s_u, b_0 is the test's
+    normalised gain 10 g / s_y (s_y = 1) however close to one unit (0.5,
+    -0.9); where the gain needs less than u_max (g = 0.2: s_u = 5) it is
+    one unit, +-1."""
+
+    def plant(dt):
+        return da.affine_plant(
+            lambda x: 0.9 * x, lambda x: np.full((*np.shape(x), 1), gain), s=1, dt=dt
+        )
+
+    pr = da.Problem(**{**LAG.__dict__, "plant": plant, "name": "capped"})
+    sc = da.Scenario.for_problem(pr)
+    assert sc.horizon == 1
+    np.testing.assert_allclose(sc.scales.u_scale, [min(10.0, 1.0 / abs(gain))])
+    assert sc.gain_prior == pytest.approx(expected, rel=1e-12)
+
+
 def _two_channel(gains):
     """y_{k+1} = 0.9 y_k + G u_k on two outputs, G fixed."""
     G = np.asarray(gains, float)

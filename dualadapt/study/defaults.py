@@ -67,15 +67,16 @@ derives the scale-dependent settings from what a problem states:
   in one sample (the choice of s_u), so the model starts from
   G~ = b_0 S_y S_u^-1, the gain of one normalised unit, which RLS-CE
   starts from too: b_0 = +-1, the sign of the step test's one-step gain,
-  where its diagonal has one sign and is at least a third of one
-  normalised unit on every channel. Where u_max caps s_u on the channels
-  where the diagonal is smaller (one sign, under a third), B_0 would
-  overstate the gain more than threefold and b_0 is the test's own gain
-  instead, the diagonal's entry of least size with its sign (on a SISO
-  plant G~ starts at the one-step gain the test measured). Else (a plant
-  whose inputs act mostly across channels, so that the diagonal is small
-  under an uncapped scale, or H > 1, where the one-step gain is a fraction
-  of S_H) b_0 = 0 and the model starts from the networks' own G~.
+  where its diagonal has one sign. Where u_max caps s_u the diagonal is
+  below one unit and b_0 is the test's own gain instead: on a SISO plant
+  the one-step gain the test measured; on a MIMO plant, where one b_0
+  scales every channel, the diagonal's entry of least size with its sign
+  where it is under a third of a unit on a capped channel, and +-1 where
+  every entry is at least a third (B_0 then overstates no channel's gain
+  more than threefold). Else (a plant whose inputs act mostly across
+  channels, so that the diagonal is small under an uncapped scale, one
+  whose diagonal's signs differ, or H > 1, where the one-step gain is a
+  fraction of S_H) b_0 = 0 and the model starts from the networks' own G~.
 
 A problem that sets a field in its ``settings`` keeps it (the paper's
 problem keeps the paper's preset: no scales, H = 1, the MLPs), and so does a
@@ -322,11 +323,13 @@ WRONG_WAY_MOVES = 4
 #: The input penalty q2 per move there (the same study).
 WRONG_WAY_Q2 = 1.0
 
-#: The gain prior's test: where the step test's normalised one-step gain is
-#: at least this on every channel's diagonal, b_0 = +-1 (B_0 within a factor
-#: of three of it; chosen on seed 1000), below it the measured gain (chosen
-#: on the random mechanical plants of seed 6000, checked on seed 6001:
-#: docs/reproduction.md, "The gain prior").
+#: The gain prior's test on a MIMO plant: where the step test's normalised
+#: one-step gain is at least this on every channel's diagonal, b_0 = +-1
+#: (B_0 within a factor of three of it; chosen on seed 1000), below it the
+#: measured gain (chosen on the random mechanical plants of seed 6000,
+#: checked on seed 6001; on a SISO plant the measured gain wherever u_max
+#: caps s_u, chosen on seeds 6000 to 6003: docs/reproduction.md, "The gain
+#: prior").
 GAIN_PRIOR_MATCH = 1.0 / 3.0
 
 
@@ -417,22 +420,28 @@ def capped_inputs(scales: SignalScales, u_max) -> np.ndarray:
 
 
 def _gain_prior(scales: SignalScales, S_1: np.ndarray, u_max) -> float:
-    """b_0 = +-1 where the normalised one-step gain's diagonal has one sign
-    and at least GAIN_PRIOR_MATCH in size on every channel (so that
-    b_0 S_y S_u^-1 is the step test's gain to a factor of three); where it
-    has one sign but is smaller on channels whose input scale u_max caps,
-    its entry of least size, with the sign, to three significant digits
-    (the test's gain); else 0 (a small diagonal under an uncapped scale:
-    the inputs act mostly across channels)."""
+    """b_0 from the normalised one-step gain's diagonal d, where it has one
+    sign: on a SISO plant whose input scale u_max caps, d itself (the
+    test's gain); on a MIMO plant, +-1 where |d| is at least
+    GAIN_PRIOR_MATCH on every channel (b_0 S_y S_u^-1 is the test's gain to
+    a factor of three on each), and where it is smaller on channels whose
+    input scale u_max caps, its entry of least size with the sign (one b_0
+    for every channel: the weakest one's gain); else +-1 (an uncapped SISO
+    scale makes |d| = 1), or 0 where the signs differ or a small diagonal
+    has an uncapped scale (the inputs act mostly across channels). The
+    measured gains are rounded to three significant digits."""
     d = normalised_gain_diagonal(scales, S_1)
     capped = capped_inputs(scales, u_max)
     for sign in (1.0, -1.0):
         if np.all(sign * d > 0.0):
             small = sign * d < GAIN_PRIOR_MATCH
+            measured = sign * float(f"{np.min(sign * d):.3g}")
+            if d.size == 1 and capped[0]:
+                return measured
             if not small.any():
                 return sign
             if np.all(capped[small]):
-                return sign * float(f"{np.min(sign * d):.3g}")
+                return measured
     return 0.0
 
 
