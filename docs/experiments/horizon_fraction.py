@@ -9,8 +9,10 @@ rule took the first j at which r_j / j reaches 0.3 as H; the reach, 0.2,
 now sets H where H > 1. Here the question is asked of plants that no rule
 had seen: ``--plants`` SISO relative-degree-2 plants, x'' + 2 zeta w_n x' +
 w_n^2 f(x) = u with the position measured, drawn from the seed (6000, the
-choice of the reach, and 6001, its check; no other study uses them but
-``gain_prior_small_gain.py``, which draws the same plants):
+choice of the reach, and 6001, its check; ``gain_prior_small_gain.py``,
+``lookahead_prior.py`` and ``one_step_defaults.py`` draw the same plants,
+the last also from seeds 6002 to 6005, and ``defaults_random.py`` from
+6006):
 
 - f linear, a pendulum's sin, or a hardening spring x + c3 x^3, c3 in
   [1, 5];
