@@ -353,7 +353,7 @@ def test_wrong_way_plants_get_moves_and_their_input_penalty():
     assert wrong_way_sample(held_step_response(lag, n_samples=50)) is None
 
 
-# -- the near-linear spread of z_0 (dualadapt.study.defaults) -------------------
+# -- the one-step spread of z_0 (dualadapt.study.defaults) -----------------------
 
 
 def state_output_plant(update, states, dt):
@@ -492,8 +492,8 @@ def test_one_step_plants_start_the_arx_mlp_model_with_a_small_spread():
     assert np.max(np.abs(z0)) > 0.5 * ONE_STEP_Z0_BOUND
 
 
-def test_nn_gd_ce_keeps_its_own_spread_on_a_near_linear_plant():
-    """The near-linear spread is the dual rows' (Scenario.z0_bound); the
+def test_nn_gd_ce_keeps_its_own_spread_on_a_one_step_plant():
+    """The one-step spread is the dual rows' (Scenario.z0_bound); the
     MLP-only NN-GD-CE keeps its constructor's 0.2 unless its settings say."""
     lag = da.Scenario.for_problem(problem(lag_plant, u_max=2.0, x0=(0.1,)))
     assert lag.z0_bound == 0.05

@@ -493,6 +493,7 @@ def _two_channel_reference(n_samples, dt):
         ([[-0.5, 0.0], [0.0, -0.04]], -0.04 * 5.0),  # with its sign
         ([[0.5, 0.0], [0.0, 0.0123456]], 0.0617),  # 5 x 0.0123456, 3 digits
         ([[-0.5, 0.0], [0.0, -0.5]], -1.0),  # both within a factor of three
+        ([[0.1, 0.0], [0.0, 0.1]], 1.0),  # capped, 0.5 on both: +-1, not 0.5
         ([[0.5, 0.0], [0.0, -0.04]], 0.0),  # the diagonal's signs differ
         ([[0.02, 0.5], [0.5, 0.02]], 0.0),  # across channels, s_u = 2 < u_max
     ],
@@ -526,7 +527,8 @@ def test_the_mimo_gain_prior_reads_the_weakest_channel(gains, expected):
 def test_a_step_test_that_moves_nothing_warns():
     """The random-gain integrator at b0 = 0: its nominal plant has no gain, so
     the step test sees none, and the defaults say that their scale is a
-    guess (with b0 = 1 they do not)."""
+    guess (with b0 = 1 they do not) and keep the preset's spread of z_0."""
+    from dualadapt import preset
     from dualadapt.problems.astrom_helmersson import random_gain_problem
 
     with pytest.warns(UserWarning, match=r"moved no output .* input\(s\) \[0\]"):
@@ -534,3 +536,9 @@ def test_a_step_test_that_moves_nothing_warns():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         da.Scenario.for_problem(random_gain_problem(b0=1.0, P0=1.0))
+    # the priors then rest on a guess, and z_0 keeps the preset's spread
+    with pytest.warns(UserWarning, match="moved no output"):
+        guessed = da.Scenario.for_problem(random_gain_problem(b0=0.0, P0=1.0))
+    assert guessed.horizon == 1 and guessed.gain_prior == 0.0
+    assert guessed.z0_bound == preset.Z0_BOUND
+    assert da.Scenario.for_problem(random_gain_problem(b0=1.0, P0=1.0)).z0_bound == 0.05

@@ -42,7 +42,8 @@ derives the scale-dependent settings from what a problem states:
   (docs/reproduction.md, "Defaults that fit the problem"). The spread is
   kept where the rule's H is above 1 (neutral or worse on every plant
   tried: docs/reproduction.md; like the gain prior, this reads the rule's
-  H, not a horizon the caller states), where the step test could not run,
+  H, not a horizon the caller states), where the step test could not run
+  or moved no output with some input (the priors then rest on a guess),
   and where the model is not the ARX + MLP one
   (:meth:`~dualadapt.study.scenario.Scenario.for_problem`; the Narendra
   plants, whose problems state the paper's MLPs, keep it so: there the
@@ -272,7 +273,7 @@ def step_nonlinearity(
     -------
     float
         inf where the small step moves no output or the larger one cannot
-        be run (the plant is then not taken as linear).
+        be run.
 
     Raises
     ------
@@ -336,9 +337,10 @@ GAIN_PRIOR_MATCH = 1.0 / 3.0
 @lru_cache(maxsize=128)
 def _fitted(problem: Problem, dt: float) -> tuple:
     """(scales, H, gain prior, wrong way, stepped) of a problem at dt from
-    the held-step responses of the plant (stepped: the test ran); for a
-    plant whose signals do not map (a study refuses it with its own
-    message) the reference's scales, 1, 0, False and False."""
+    the held-step responses of the plant (stepped: the test ran and moved
+    an output with every input); for a plant whose signals do not map (a
+    study refuses it with its own message) the reference's scales, 1, 0,
+    False and False."""
     try:
         plant_signals(problem.make_plant(dt), problem.s, _OWNER, **problem.signals)
     except (ValueError, TypeError):
@@ -378,7 +380,7 @@ def _fitted(problem: Problem, dt: float) -> tuple:
         )
     wrong_way = wrong_way_sample(S) is not None
     gain_prior = _gain_prior(scales, S[0], problem.u_max) if H == 1 else 0.0
-    return scales, H, gain_prior, wrong_way, True
+    return scales, H, gain_prior, wrong_way, not dead.size
 
 
 def normalised_gain_diagonal(scales: SignalScales, S_1: np.ndarray) -> np.ndarray:
@@ -459,8 +461,8 @@ def problem_defaults(problem: Problem, dt: float | None = None) -> dict:
     dict
         ``scales``, ``horizon``, ``approximator``, ``r`` and ``gain_prior``;
         where H > 1 also ``p0``; on a plant that answers the wrong way also
-        ``moves`` and ``q2``; where H = 1 and the step test ran, also
-        ``z0_bound``.
+        ``moves`` and ``q2``; where H = 1 and the step test ran and moved
+        an output with every input, also ``z0_bound``.
     """
     dt = problem.dt if dt is None else float(dt)
     scales, H, gain_prior, wrong_way, stepped = _fitted(problem, dt)

@@ -175,11 +175,13 @@ class Scenario:
         the networks learn the residual), where B_0 = S_y S_u^-1 is the gain
         of one normalised unit (:meth:`nominal_gain`, I without scales) and
         RLS-CE's initial gain. 0 (default, the paper): G~ starts at the
-        networks' own. :meth:`for_problem` sets +-1, the sign of the step
-        test, where the horizon is 1 and the test's normalised one-step gain
-        is within a factor of three of +-I on the diagonal; where it is of
-        one sign but smaller on channels whose input scale u_max caps, the
-        diagonal's entry of least size (the gain the test measured); else 0
+        networks' own. :meth:`for_problem` sets it where the horizon is 1
+        and the test's normalised one-step gain has one sign on the
+        diagonal: on a SISO plant the gain the test measured where u_max
+        caps the input's scale, else +-1, the test's sign; on a MIMO plant
+        +-1 where every diagonal entry is within a factor of three of one
+        unit, and where it is smaller on channels whose input scale u_max
+        caps, the diagonal's entry of least size; else 0
         (:func:`~dualadapt.study.problem_defaults`).
     moves : int
         Free inputs along the predictive law's horizon (ours; default 1:
