@@ -9,9 +9,11 @@ threefold. On the random sampled mechanical plants of
 H is 1, UKF-Dual's median cost over RLS-CE's for three rules of b_0:
 
 - ``zero below``: +-1 where |d| >= 1/3, else 0 (the rule before);
-- ``measured``: d itself on every plant;
-- ``measured below``: +-1 where |d| >= 1/3, else d (the defaults now, which
-  round d to three significant digits; d is used unrounded here).
+- ``measured``: d itself on every plant (the defaults now on a SISO
+  plant whose u_max caps s_u, after ``one_step_defaults.py --compare
+  gain``; they round d to three significant digits, used unrounded here);
+- ``measured below``: +-1 where |d| >= 1/3, else d (the defaults this
+  script chose, kept on MIMO plants).
 
 and prints the geometric mean of the ratios over the plants, the number
 above 1.2 (the issue's goal) and the largest. Diverged trials count as inf;

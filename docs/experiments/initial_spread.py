@@ -1,11 +1,12 @@
 """The spread of z_0 on plants that the step test finds linear.
 
-The fitted defaults draw z_0 from U(-b, b) with b = NEAR_LINEAR_Z0_BOUND
-where ``step_nonlinearity`` is at most NEAR_LINEAR_TOLERANCE, else the
-preset's 0.2 (dualadapt/study/defaults.py). This script prints, per plant,
-the step test's index and the median cost of ``--rows`` at each spread of
-``--spreads`` over RLS-CE's (diverged trials count as inf), with RLS-CE's
-median rms error over the reference's rms.
+When this script chose it, the fitted defaults drew z_0 from U(-b, b) with
+b = 0.05 where ``step_nonlinearity`` was at most 0.02, else the preset's
+0.2; they now take b = ``ONE_STEP_Z0_BOUND`` (0.05) on every plant at
+H = 1 (dualadapt/study/defaults.py, ``one_step_defaults.py``). This
+script prints, per plant, the step test's index and the median cost of
+``--rows`` at each spread of ``--spreads`` over RLS-CE's (diverged trials
+count as inf), with RLS-CE's median rms error over the reference's rms.
 
 ``--set`` picks the plants: ``unseen`` (the six of defaults_unseen.py, seed
 1000) and ``diagnosis`` (the seven of second_order_diagnosis.py, seed 3000),

@@ -19,15 +19,16 @@ and 6001 served earlier rules, 6002 and 6003 were drawn for this one, and
 
 Each prints, per plant, UKF-Dual's median cost over RLS-CE's under the
 old setting and under the defaults (50 trials of the plant's seed;
-diverged trials count as inf), and over the plants the geometric mean of
-the ratios, how many are above 1.2 (the drop-in issue's goal) and the
-largest. ``--set named`` runs the same on the plants the defaults were
-checked on before (``gain_prior_small_gain.earlier_plants`` and the
-SISO plants of the same scripts, each on its own study's seed).
+diverged trials count as inf), and over the plants of the run the
+geometric mean of the ratios, how many are above 1.2 (the drop-in issue's
+goal) and the largest; a plant where RLS-CE's median is inf is printed
+but left out of that summary. ``--set named`` runs the same on the SISO
+plants the defaults were checked on before
+(``gain_prior_small_gain.earlier_plants``, each on its own study's seed).
 
     python docs/experiments/one_step_defaults.py --compare spread|gain
         [--seeds 6000,6001,6002,6003] [--plants 40] [--trials 50]
-        [--set mechanical|named]
+        [--jobs 2] [--set mechanical|named]
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ differences of a few per cent are within the trials' spread).
 
 The cause found later was the preset's spread of z_0, which
 ``initial_spread.py`` measures on these plants (seed 3000) and which the
-fitted defaults now narrow on near-linear plants (docs/reproduction.md).
+fitted defaults now narrow wherever H = 1 (docs/reproduction.md).
 
     python docs/experiments/second_order_diagnosis.py [--trials 20] [--seed 3000]
 """
