@@ -329,8 +329,8 @@ WRONG_WAY_Q2 = 1.0
 #: (B_0 within a factor of three of it; chosen on seed 1000), below it the
 #: measured gain (chosen on the random mechanical plants of seed 6000,
 #: checked on seed 6001; on a SISO plant the measured gain wherever u_max
-#: caps s_u, chosen on seeds 6000 to 6003: docs/reproduction.md, "The gain
-#: prior").
+#: caps s_u, chosen on seeds 6000 to 6003, checked on 6004 and 6005:
+#: docs/reproduction.md, "The gain prior").
 GAIN_PRIOR_MATCH = 1.0 / 3.0
 
 
