@@ -4,8 +4,10 @@ For each problem, runs ``--rows`` on ``Scenario.for_problem(problem)`` with
 ``gain_prior`` 0 (the model's G~ starts at the networks' own) and 1 (the
 nominal G0 = S_y S_u^-1, RLS-CE's initial gain), and prints the median cost
 of each (diverged trials count as inf) and which of the two the defaults
-take (1 where the horizon is 1). The problems are the library's (but the
-paper's preset and the P+ tank, whose horizon is 45) and, with
+took when it was made (1 where the horizon is 1; they now take the
+measured gain where u_max caps s_u, ``one_step_defaults.py``). The
+problems are the library's (but the paper's preset and the P+ tank, whose
+horizon is 45) and, with
 ``--unseen``, the six plants of docs/experiments/defaults_unseen.py.
 docs/reproduction.md, "Defaults that fit the problem", quotes it.
 

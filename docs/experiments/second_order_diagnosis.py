@@ -6,7 +6,7 @@ RLS-CE's; on the mass-spring-dampers there it is about half. These seven
 diagnosis plants of our own (second-order linear, sampled with a
 zero-order hold; seed 3000, used by no other study) keep the diagnosis
 off the plants that check the defaults. Per plant: RLS-CE, UKF-Dual on its
-defaults, with the gain prior flipped (b_0 = 0 -> 1, +-1 -> 0), and with a
+defaults, with the gain prior flipped (b_0 = 0 -> 1, any other -> 0), and with a
 residual of 2 + 2 hidden units instead of the problem's 6 + 5. Prints the
 median rms error over the reference's rms (20 trials give no paired test:
 differences of a few per cent are within the trials' spread).

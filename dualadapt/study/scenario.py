@@ -152,7 +152,8 @@ class Scenario:
         Initial weights z_0 are i.i.d. U(-z0_bound, z0_bound) (the dual
         rows'; NN-GD-CE keeps its own, the preset's 0.2, unless its row
         settings give ``z0_bound``). :meth:`for_problem` narrows it
-        where H = 1 for the ARX + MLP model; a later
+        where H = 1 for the ARX + MLP model (not where the step test could
+        not run or moved no output with some input); a later
         ``with_(approximator=...)`` keeps the value, so give ``z0_bound``
         with it.
     alpha, beta : float
